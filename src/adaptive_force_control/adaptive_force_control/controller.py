@@ -1,0 +1,252 @@
+"""The adaptive motion and force controller: control law (22), adaptation (23)-(24).
+
+Digital implementation, one update per sample of length T:
+  - the force integral in s_f = K_f int e_f of (18) is the integral of the held samples,
+    I_{k+1} = I_k + T e_f(k), I_0 = 0, so s_f(0) = 0;
+  - the torque at sample k uses the estimates of sample k; then (23)-(24) are integrated
+    with forward Euler, beta_hat_{k+1} = beta_hat_k - T Gamma_beta Y_beta^T s_k.
+K_f never has to be inverted: the only K_f^-1 in the law sits in the known block of
+H z_v and multiplies K_f lambda_d, giving (I + G_f) lambda_d. K_f = 0 therefore is the
+limit law (38)-(39) (with the friction term B_hat lambda kept when friction is compensated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from . import small_linalg
+from .robot_model import RobotModel
+from .surface import ConstraintSurface, normal_component
+from .task_space import (
+    coriolis_basis,
+    friction_regressor,
+    gravity_basis,
+    inertia_basis,
+    parameter_regressor,
+    slip_direction,
+    task_kinematics,
+)
+from .trajectory import Reference
+
+
+class FrictionCompensation(StrEnum):
+    """How the controller accounts for surface friction (Remark 1)."""
+
+    ESTIMATED = "estimated"  # Case 3: mu_hat adapted by (24)
+    KNOWN = "known"  # Case 1: mu_hat held at the known mu
+    MEASURED = "measured"  # Case 2: the measured tangential force, law (35)
+
+
+class SignAtRest(StrEnum):
+    """What sgn(dr_p) is when the measured sliding speed is within the deadband."""
+
+    ZERO = "zero"  # sgn(0) = 0: no friction compensation at rest
+    HOLD = "hold"  # keep the last sliding direction
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Diagonal gains of (18)-(24), each given by its diagonal."""
+
+    force_gain: np.ndarray  # K_f (m), weighing of the force integral in s
+    force_feedback_gain: np.ndarray  # G_f (m), proportional force feedback
+    motion_error_gain: np.ndarray  # D (n - m) in s_p = de_p + D e_p
+    position_gain: np.ndarray  # K_p (n - m), K_bar_p = [0; K_p]
+    tracking_gain: np.ndarray  # K_s (n)
+    parameter_adaptation_gain: np.ndarray  # Gamma_beta (k)
+    friction_adaptation_gain: np.ndarray  # Gamma_mu (m)
+
+
+@dataclass(frozen=True)
+class ControllerSignals:
+    """The controller's internal state at one sample, for logging."""
+
+    normal_force: np.ndarray  # lambda, from the measured force
+    force_error: np.ndarray  # e_f = lambda - lambda_d
+    force_error_integral: np.ndarray  # int e_f
+    motion: np.ndarray  # r_p
+    motion_velocity: np.ndarray  # dr_p/dt
+    motion_error: np.ndarray  # e_p = r_p - r_pd
+    motion_error_rate: np.ndarray  # de_p/dt
+    sliding_vector: np.ndarray  # s of (18)
+    parameter_estimate: np.ndarray  # beta_hat used for this sample's torque
+    friction_estimate: np.ndarray  # mu_hat used for this sample's torque
+    slip: np.ndarray  # sgn(dr_p) used in Y_mu
+    task_torque: np.ndarray  # T_r of (22)
+    q_sigma_min: float  # smallest singular value of Q (27), evaluated with the estimates
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    torque: np.ndarray  # joint torque tau = J_q^T T_r
+    signals: ControllerSignals
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """Controller input at one sample."""
+
+    position: np.ndarray  # q
+    velocity: np.ndarray  # dq/dt
+    contact_force: np.ndarray  # F: Cartesian force exerted by the robot on the surface
+
+
+def q_matrix(
+    inertia_true: np.ndarray,
+    inertia_estimate: np.ndarray,
+    friction_error: np.ndarray,
+    force_gain: np.ndarray,
+    force_feedback_gain: np.ndarray,
+) -> np.ndarray:
+    """Q of (27), with B_tilde = B(mu_hat) - B(mu) and M(r) true / estimated.
+
+    Q = I + G_f - B~_1 + M_12 M_22^-1 B~_2 - M_12 M_22^-1 M^_21 K_f, from the Schur
+    complement of A in (26)-(27) (derived here; the OCR'd paper lost some signs).
+    """
+    m = len(force_gain)
+    coupling = inertia_true[:m, m:] @ small_linalg.inverse(inertia_true[m:, m:])
+    return (
+        np.diag(1.0 + force_feedback_gain)
+        - friction_error[:m]
+        + coupling @ friction_error[m:]
+        - coupling @ inertia_estimate[m:, :m] * force_gain
+    )
+
+
+class AdaptiveForceMotionController:
+    """Law (22) with adaptation (23)-(24) and the variants of Remarks 1-2."""
+
+    def __init__(
+        self,
+        model: RobotModel,
+        surface: ConstraintSurface,
+        gains: ControllerGains,
+        sample_time: float,
+        parameter_estimate: np.ndarray,
+        friction_estimate: np.ndarray,
+        estimated_parameters: np.ndarray | None = None,
+        friction_compensation: FrictionCompensation = FrictionCompensation.ESTIMATED,
+        adaptation: bool = True,
+        sign_at_rest: SignAtRest = SignAtRest.ZERO,
+        slip_deadband: float = 0.0,
+        min_singular_value: float = 1e-6,
+    ):
+        self.model = model
+        self.surface = surface
+        self.gains = gains
+        self.sample_time = float(sample_time)
+        self.m = surface.constraint_count
+        k = model.parameter_count
+        self.estimated_parameters = (
+            np.ones(k, dtype=bool) if estimated_parameters is None else np.asarray(estimated_parameters, dtype=bool)
+        )
+        self.friction_compensation = FrictionCompensation(friction_compensation)
+        self.adaptation = adaptation
+        self.sign_at_rest = SignAtRest(sign_at_rest)
+        self.slip_deadband = float(slip_deadband)
+        self.min_singular_value = min_singular_value
+        self.parameter_estimate = np.asarray(parameter_estimate, dtype=float).copy()
+        self.friction_estimate = np.asarray(friction_estimate, dtype=float).copy()
+        self.force_error_integral = np.zeros(self.m)
+        self._last_slip = np.zeros(surface.motion_count)
+
+    def step(self, measurement: Measurement, reference: Reference) -> ControlOutput:
+        """Torque for this sample from the measurement and reference of this sample."""
+        g = self.gains
+        m = self.m
+        kin = task_kinematics(
+            self.model, self.surface, measurement.position, measurement.velocity, self.min_singular_value
+        )
+        normal_force = normal_component(kin.task_jacobian[:m], measurement.contact_force)
+        motion_error = kin.motion - reference.motion
+        motion_error_rate = kin.motion_velocity - reference.motion_velocity
+        force_error = normal_force - reference.normal_force
+
+        # (18) s = [K_f int e_f; de_p + D e_p], (19) reference velocity and acceleration.
+        s_f = g.force_gain * self.force_error_integral
+        s_p = motion_error_rate + g.motion_error_gain * motion_error
+        s = np.concatenate([s_f, s_p])
+        z_r = np.concatenate([-s_f, reference.motion_velocity - g.motion_error_gain * motion_error])
+        z_v = np.concatenate(
+            [
+                g.force_gain * reference.normal_force,
+                reference.motion_acceleration - g.motion_error_gain * motion_error_rate,
+            ]
+        )
+
+        joint_inertia_basis = self.model.inertia_basis(kin.q)
+        inertia_per_parameter = inertia_basis(self.model, kin, joint_inertia_basis)
+        y_beta = parameter_regressor(
+            inertia_per_parameter,
+            coriolis_basis(self.model, kin, joint_inertia_basis),
+            gravity_basis(self.model, kin),
+            z_r,
+            z_v,
+            g.force_gain,
+            normal_force,
+        )
+        slip = self._slip(kin.motion_velocity)
+        if self.friction_compensation is FrictionCompensation.MEASURED:
+            # (35): B lambda = J_x^-T F_t, with F_t the tangential part of the measured force.
+            tangential = measurement.contact_force - kin.task_jacobian[:m].T @ normal_force
+            friction_torque = kin.task_jacobian_inv.T @ tangential
+            y_mu = None
+        else:
+            y_mu = friction_regressor(self.surface, kin, slip, normal_force)
+            friction_torque = y_mu @ self.friction_estimate
+
+        # (22): T_r = [(I + G_f) lambda_d; 0] + Y_beta beta_hat + Y_mu mu_hat - G_bar_f lambda
+        #             - K_bar_p e_p - K_s s
+        task_torque = y_beta @ self.parameter_estimate + friction_torque - g.tracking_gain * s
+        task_torque[:m] += (1.0 + g.force_feedback_gain) * reference.normal_force - g.force_feedback_gain * normal_force
+        task_torque[m:] -= g.position_gain * motion_error
+        torque = kin.joint_task_jacobian.T @ task_torque
+
+        k = len(self.parameter_estimate)
+        inertia_estimate = (self.parameter_estimate @ inertia_per_parameter.reshape(k, -1)).reshape(
+            inertia_per_parameter.shape[1:]
+        )
+        q_sigma_min = small_linalg.smallest_singular_value(
+            q_matrix(inertia_estimate, inertia_estimate, np.zeros((len(s), m)), g.force_gain, g.force_feedback_gain)
+        )
+        signals = ControllerSignals(
+            normal_force=normal_force,
+            force_error=force_error,
+            force_error_integral=self.force_error_integral.copy(),
+            motion=kin.motion.copy(),
+            motion_velocity=kin.motion_velocity.copy(),
+            motion_error=motion_error,
+            motion_error_rate=motion_error_rate,
+            sliding_vector=s,
+            parameter_estimate=self.parameter_estimate.copy(),
+            friction_estimate=self.friction_estimate.copy(),
+            slip=slip,
+            task_torque=task_torque,
+            q_sigma_min=q_sigma_min,
+        )
+        self._update(force_error, y_beta, y_mu, s)
+        return ControlOutput(torque, signals)
+
+    def _update(self, force_error: np.ndarray, y_beta: np.ndarray, y_mu: np.ndarray | None, s: np.ndarray) -> None:
+        """Integrate (18)'s force integral and the adaptation laws (23)-(24) over one sample."""
+        T = self.sample_time
+        self.force_error_integral = self.force_error_integral + T * force_error
+        if not self.adaptation:
+            return
+        beta_rate = -self.gains.parameter_adaptation_gain * (y_beta.T @ s)  # (23)
+        self.parameter_estimate = self.parameter_estimate + T * np.where(self.estimated_parameters, beta_rate, 0.0)
+        if self.friction_compensation is FrictionCompensation.ESTIMATED:
+            self.friction_estimate = self.friction_estimate - T * self.gains.friction_adaptation_gain * (
+                y_mu.T @ s
+            )  # (24)
+
+    def _slip(self, motion_velocity: np.ndarray) -> np.ndarray:
+        slip = slip_direction(motion_velocity, self.slip_deadband)
+        if slip.any():
+            self._last_slip = slip
+        elif self.sign_at_rest is SignAtRest.HOLD:
+            return self._last_slip
+        return slip

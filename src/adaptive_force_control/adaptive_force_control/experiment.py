@@ -1,0 +1,139 @@
+"""In-process experiment: the plant, the trajectory and the controller in one loop.
+
+Sample order (the same as the ROS graph in lockstep): at t_k the plant reports q, dq/dt
+and the contact force under the torque still held from the previous sample, the
+controller computes the torque from them and the reference at t_k, and the plant holds
+that torque until t_{k+1}.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .controller import Measurement
+from .plant import PlantFaultError
+from .scenario import Scenario, build_controller, build_model, build_plant, build_surface, build_trajectory
+from .task_space import SingularJacobianError
+
+#: per-sample columns: name -> number of entries is taken from the data
+SERIES_ORDER = (
+    "time",
+    "q",
+    "qd",
+    "torque",
+    "motion",
+    "motion_velocity",
+    "motion_reference",
+    "motion_velocity_reference",
+    "normal_force",
+    "normal_force_reference",
+    "contact_force",
+    "motion_error",
+    "force_error",
+    "sliding_vector",
+    "parameter_estimate",
+    "friction_estimate",
+    "q_sigma_min",
+)
+
+
+@dataclass
+class RunResult:
+    """Time series of one run (one row per sample) and how it ended."""
+
+    scenario: str
+    series: dict[str, np.ndarray]
+    termination: str = "completed"
+    message: str = ""
+    fault_time: float | None = None
+    reversals: list[float] = field(default_factory=list)
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.series["time"]
+
+
+ProgressCallback = Callable[[float, float], None]
+
+
+def stderr_progress(label: str) -> ProgressCallback:
+    """A progress callback printing simulated time every 10 % of the run."""
+    state = {"next": 0.0}
+
+    def report(t: float, duration: float) -> None:
+        if t + 1e-12 >= state["next"] or t >= duration:
+            print(f"[{label}] t = {t:6.2f} / {duration:.2f} s", file=sys.stderr, flush=True)
+            state["next"] += 0.1 * duration
+
+    return report
+
+
+def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResult:
+    """Simulate the scenario; a plant fault ends the run early and is recorded, not raised."""
+    model = build_model(scenario.plant)
+    surface = build_surface(scenario.plant)
+    plant = build_plant(scenario.plant, model, surface)
+    controller = build_controller(scenario.controller, model, surface)
+    trajectory = build_trajectory(scenario.trajectory)
+    steps = round(scenario.duration / scenario.sample_time)
+    rows: dict[str, list] = {name: [] for name in SERIES_ORDER}
+    termination, message, fault_time = "completed", "", None
+    for k in range(steps + 1):
+        try:
+            measured = plant.measure()
+            reference = trajectory.at(measured.time)
+            output = controller.step(
+                Measurement(measured.position, measured.velocity, measured.contact_force), reference
+            )
+            signals = output.signals
+            row = {
+                "time": measured.time,
+                "q": measured.position,
+                "qd": measured.velocity,
+                "torque": output.torque,
+                "motion": signals.motion,
+                "motion_velocity": signals.motion_velocity,
+                "motion_reference": reference.motion,
+                "motion_velocity_reference": reference.motion_velocity,
+                "normal_force": signals.normal_force,
+                "normal_force_reference": reference.normal_force,
+                "contact_force": measured.contact_force,
+                "motion_error": signals.motion_error,
+                "force_error": signals.force_error,
+                "sliding_vector": signals.sliding_vector,
+                "parameter_estimate": signals.parameter_estimate,
+                "friction_estimate": signals.friction_estimate,
+                "q_sigma_min": signals.q_sigma_min,
+            }
+            for name, value in row.items():
+                rows[name].append(value)
+            if progress is not None:
+                progress(measured.time, scenario.duration)
+            if k < steps:
+                plant.step(output.torque)
+        except (PlantFaultError, SingularJacobianError) as fault:
+            termination = type(fault).__name__
+            message = str(fault)
+            fault_time = getattr(fault, "time", rows["time"][-1] if rows["time"] else 0.0)
+            break
+    series = {name: np.array(values, dtype=float) for name, values in rows.items()}
+    return RunResult(scenario.name, series, termination, message, fault_time, list(plant.reversals))
+
+
+def _run_quietly_or_not(scenario: Scenario, quiet: bool) -> RunResult:
+    return run(scenario, progress=None if quiet else stderr_progress(scenario.name))
+
+
+def run_many(scenarios: list[Scenario], quiet: bool = False) -> list[RunResult]:
+    """Run several scenarios, in parallel processes when there is more than one core."""
+    workers = min(len(scenarios), os.cpu_count() or 1)
+    if workers <= 1:
+        return [_run_quietly_or_not(scenario, quiet) for scenario in scenarios]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(_run_quietly_or_not, scenarios, [quiet] * len(scenarios)))

@@ -1,0 +1,382 @@
+"""Scenario files: the parameter schema of every node and the objects built from it.
+
+A scenario is one ROS 2 parameter file with sections for the nodes ``plant_sim``,
+``trajectory`` and ``adaptive_controller``, shared parameters under ``/**`` and run
+settings under ``experiment`` (a section no node reads). Every parameter has a default,
+and the defaults are the paper's baseline of Section 4.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controller import (
+    AdaptiveForceMotionController,
+    ControllerGains,
+    FrictionCompensation,
+    SignAtRest,
+)
+from .parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
+from .plant import ConstrainedPlant, state_on_surface
+from .robot_model import RobotModel
+from .scara import ELBOW_BRANCHES, ScaraRobot
+from .surface import ConstraintSurface, Semicircle
+from .task_space import inertia_basis, task_kinematics
+from .trajectory import Harmonics, TaskTrajectory
+
+PLANT_NODE = "plant_sim"
+TRAJECTORY_NODE = "trajectory"
+CONTROLLER_NODE = "adaptive_controller"
+EXPERIMENT_SECTION = "experiment"
+
+_R = 0.2
+_PAPER_MOTION = -_R * math.pi / 6.0  # r_pd = -(R pi/6)(1 + cos(0.5 pi t))
+
+SHARED_SCHEMA: dict[str, Spec] = {
+    "sample_time": Spec("float", 0.005, minimum=1e-9, doc="controller and sensor sample time T (s)"),
+    "joints": Spec("str[]", ["joint1", "joint2"], doc="joint names, in the order of the command array"),
+    "robot.model": Spec("str", "scara", choices=("scara",)),
+    "robot.link_lengths": Spec("float[]", [0.36, 0.24], minimum=1e-6, doc="l1, l2 (m)"),
+    "robot.base_position": Spec("float[]", [-0.5, 0.0], doc="robot base in the task frame (m); (-d, 0) in (40)"),
+    "surface.type": Spec("str", "semicircle", choices=("semicircle",)),
+    "surface.radius": Spec("float", _R, minimum=1e-6, doc="R of (41) (m)"),
+    "task.constraint_coordinates": Spec("str[]", ["r_f"], doc="names of r_f entries"),
+    "task.motion_coordinates": Spec("str[]", ["r_p"], doc="names of r_p entries"),
+}
+
+PLANT_SCHEMA: dict[str, Spec] = {
+    "parameters": Spec("float[]", [0.363, 0.353, 3.694], doc="true beta"),
+    "friction": Spec("float[]", [0.2], minimum=0.0, doc="true Coulomb friction coefficient mu"),
+    "substeps": Spec("int", 1, minimum=1, doc="RK4 substeps per sample (1 is converged at T = 5 ms; see benchmark)"),
+    "initial_motion": Spec("float[]", [2.0 * _PAPER_MOTION], doc="r_p(0) (m)"),
+    "initial_motion_velocity": Spec("float[]", [0.0], doc="dr_p/dt(0) (m/s)"),
+    "elbow": Spec(
+        "str",
+        "up",
+        choices=ELBOW_BRANCHES,
+        doc="inverse-kinematics branch: up = elbow above the base-to-tool line (q2 < 0)",
+    ),
+    "initial_normal_force": Spec("float[]", [0.0], doc="preload lambda held by the torque before t = 0 (N)"),
+    "unilateral_contact": Spec("bool", True, doc="stop the run if the surface would have to pull"),
+    "min_jacobian_singular_value": Spec("float", 1e-3, minimum=0.0),
+}
+
+CONTROLLER_SCHEMA: dict[str, Spec] = {
+    "force_gain": Spec("float[]", [0.02], minimum=0.0, doc="K_f (diagonal)"),
+    "force_feedback_gain": Spec("float[]", [0.0], minimum=0.0, doc="G_f (diagonal)"),
+    "motion_error_gain": Spec("float[]", [50.0], minimum=0.0, doc="D (diagonal)"),
+    "position_gain": Spec("float[]", [5000.0], minimum=0.0, doc="K_p (diagonal)"),
+    "tracking_gain": Spec("float[]", [500.0, 500.0], minimum=0.0, doc="K_s (diagonal)"),
+    "parameter_adaptation_gain": Spec("float[]", [150.0, 150.0, 150.0], minimum=0.0, doc="Gamma_beta"),
+    "friction_adaptation_gain": Spec("float[]", [5.0], minimum=0.0, doc="Gamma_mu"),
+    "initial_parameters": Spec("float[]", [0.18, 0.18, 1.8], doc="beta_hat(0)"),
+    "estimated_parameters": Spec("bool[]", [True, True, True], doc="beta_E mask; the others are known (beta_R)"),
+    "initial_friction": Spec("float[]", [0.0], doc="mu_hat(0)"),
+    "adaptation": Spec("bool", True, doc="false: estimates stay at their initial values"),
+    "friction_compensation": Spec("str", "estimated", choices=tuple(v.value for v in FrictionCompensation)),
+    "known_friction": Spec("float[]", [0.2], minimum=0.0, doc="mu used when friction_compensation = known"),
+    "sign_at_rest": Spec("str", "zero", choices=tuple(v.value for v in SignAtRest), doc="sgn(0) in Y_mu"),
+    "slip_deadband": Spec("float", 0.0, minimum=0.0, doc="sliding speed (m/s) at or below which sgn = sgn(0)"),
+    "min_jacobian_singular_value": Spec("float", 1e-6, minimum=0.0),
+}
+
+EXPERIMENT_SCHEMA: dict[str, Spec] = {
+    "duration": Spec("float", 10.0, minimum=1e-9, doc="simulated time (s)"),
+    "divergence_threshold": Spec("float", 50.0, minimum=0.0, doc="|e_f| (N) that counts as diverged"),
+}
+
+
+def trajectory_schema(shared: dict[str, Any]) -> dict[str, Spec]:
+    """Harmonic coefficients per task coordinate; defaults are the paper's r_pd and f_nd."""
+    schema: dict[str, Spec] = {}
+    paper = {
+        "motion": (_PAPER_MOTION, [_PAPER_MOTION], [0.5 * math.pi]),
+        "force": (-15.0, [5.0], [math.pi]),
+    }
+    for group, key in (("motion", "task.motion_coordinates"), ("force", "task.constraint_coordinates")):
+        offset, amplitudes, frequencies = paper[group]
+        for name in shared[key]:
+            prefix = f"{group}.{name}."
+            schema[prefix + "offset"] = Spec("float", offset)
+            schema[prefix + "amplitudes"] = Spec("float[]", amplitudes)
+            schema[prefix + "frequencies"] = Spec("float[]", frequencies, doc="rad/s")
+            schema[prefix + "phases"] = Spec("float[]", [0.0] * len(amplitudes))
+    return schema
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: each node's parameters (shared ones included)."""
+
+    name: str
+    plant: dict[str, Any]
+    trajectory: dict[str, Any]
+    controller: dict[str, Any]
+    experiment: dict[str, Any]
+
+    @property
+    def sample_time(self) -> float:
+        return self.plant["sample_time"]
+
+    @property
+    def duration(self) -> float:
+        return self.experiment["duration"]
+
+
+def build_model(params: dict[str, Any]) -> RobotModel:
+    return ScaraRobot(tuple(params["robot.link_lengths"]), tuple(params["robot.base_position"]))
+
+
+def build_surface(params: dict[str, Any]) -> ConstraintSurface:
+    return Semicircle(params["surface.radius"])
+
+
+def build_trajectory(params: dict[str, Any]) -> TaskTrajectory:
+    def harmonics(group: str, names: list[str]) -> tuple[Harmonics, ...]:
+        return tuple(
+            Harmonics(
+                params[f"{group}.{name}.offset"],
+                tuple(params[f"{group}.{name}.amplitudes"]),
+                tuple(params[f"{group}.{name}.frequencies"]),
+                tuple(params[f"{group}.{name}.phases"]),
+            )
+            for name in names
+        )
+
+    return TaskTrajectory(
+        harmonics("motion", params["task.motion_coordinates"]),
+        harmonics("force", params["task.constraint_coordinates"]),
+    )
+
+
+def build_plant(params: dict[str, Any], model: RobotModel, surface: ConstraintSurface) -> ConstrainedPlant:
+    q0, qd0 = state_on_surface(
+        model, surface, np.array(params["initial_motion"]), np.array(params["initial_motion_velocity"]), params["elbow"]
+    )
+    kin = task_kinematics(model, surface, q0, qd0)
+    preload = np.concatenate([params["initial_normal_force"], np.zeros(surface.motion_count)])
+    return ConstrainedPlant(
+        model,
+        surface,
+        np.array(params["parameters"]),
+        np.array(params["friction"]),
+        params["sample_time"],
+        params["substeps"],
+        q0,
+        qd0,
+        initial_torque=kin.joint_task_jacobian.T @ preload,
+        unilateral=params["unilateral_contact"],
+        min_singular_value=params["min_jacobian_singular_value"],
+    )
+
+
+def build_controller(
+    params: dict[str, Any], model: RobotModel, surface: ConstraintSurface
+) -> AdaptiveForceMotionController:
+    gains = ControllerGains(
+        force_gain=np.array(params["force_gain"]),
+        force_feedback_gain=np.array(params["force_feedback_gain"]),
+        motion_error_gain=np.array(params["motion_error_gain"]),
+        position_gain=np.array(params["position_gain"]),
+        tracking_gain=np.array(params["tracking_gain"]),
+        parameter_adaptation_gain=np.array(params["parameter_adaptation_gain"]),
+        friction_adaptation_gain=np.array(params["friction_adaptation_gain"]),
+    )
+    compensation = FrictionCompensation(params["friction_compensation"])
+    friction = params["known_friction"] if compensation is FrictionCompensation.KNOWN else params["initial_friction"]
+    return AdaptiveForceMotionController(
+        model,
+        surface,
+        gains,
+        params["sample_time"],
+        np.array(params["initial_parameters"]),
+        np.array(friction),
+        estimated_parameters=np.array(params["estimated_parameters"]),
+        friction_compensation=compensation,
+        adaptation=params["adaptation"],
+        sign_at_rest=SignAtRest(params["sign_at_rest"]),
+        slip_deadband=params["slip_deadband"],
+        min_singular_value=params["min_jacobian_singular_value"],
+    )
+
+
+def _check_lengths(section: str, params: dict[str, Any], expected: dict[str, int]) -> None:
+    for name, length in expected.items():
+        if len(params[name]) != length:
+            raise ConfigError(f"{section}.{name}: expected {length} values, got {len(params[name])}")
+
+
+def check_node_parameters(node: str, params: dict[str, Any]) -> None:
+    """Consistency checks one node can make on its own parameters (list lengths, names)."""
+    model, surface = build_model(params), build_surface(params)
+    n, m, k = model.dof, surface.constraint_count, model.parameter_count
+    _check_lengths(node, params, {"robot.link_lengths": 2, "robot.base_position": surface.dimension, "joints": n})
+    _check_lengths(node, params, {"task.constraint_coordinates": m, "task.motion_coordinates": n - m})
+    if len(set(params["joints"])) != n:
+        raise ConfigError(f"{node}.joints: joint names must be distinct, got {params['joints']}")
+    if node == PLANT_NODE:
+        _check_lengths(
+            node,
+            params,
+            {
+                "parameters": k,
+                "friction": m,
+                "initial_motion": n - m,
+                "initial_motion_velocity": n - m,
+                "initial_normal_force": m,
+            },
+        )
+    elif node == CONTROLLER_NODE:
+        _check_lengths(
+            node,
+            params,
+            {
+                "force_gain": m,
+                "force_feedback_gain": m,
+                "motion_error_gain": n - m,
+                "position_gain": n - m,
+                "tracking_gain": n,
+                "parameter_adaptation_gain": k,
+                "friction_adaptation_gain": m,
+                "initial_parameters": k,
+                "estimated_parameters": k,
+                "initial_friction": m,
+                "known_friction": m,
+            },
+        )
+        for name in ("motion_error_gain", "position_gain", "tracking_gain"):
+            if min(params[name]) <= 0.0:
+                raise ConfigError(f"{node}.{name}: must be positive (s.p.d.), got {params[name]}")
+    elif node == TRAJECTORY_NODE:
+        for group in ("motion", "force"):
+            names = params["task.motion_coordinates" if group == "motion" else "task.constraint_coordinates"]
+            for name in names:
+                prefix = f"{group}.{name}."
+                lengths = {len(params[prefix + key]) for key in ("amplitudes", "frequencies", "phases")}
+                if len(lengths) != 1:
+                    raise ConfigError(
+                        f"{node}.{prefix}amplitudes/frequencies/phases: need equal lengths, got "
+                        f"{[len(params[prefix + key]) for key in ('amplitudes', 'frequencies', 'phases')]}"
+                    )
+
+
+def validate_node(node: str, values: dict[str, Any], schema: dict[str, Spec]) -> dict[str, Any]:
+    """Validate one node's parameters (shared ones included) and check their consistency."""
+    params = validate_section(node, values, schema)
+    check_node_parameters(node, params)
+    return params
+
+
+def force_coupling_peak(
+    model: RobotModel, surface: ConstraintSurface, parameters: np.ndarray, motions: np.ndarray, elbow: str
+) -> float:
+    """sup lambda_max(M_12 M_22^-1 M_21) of M(r) over the given r_p samples.
+
+    H of (11) is s.p.d. (Property 6) exactly when (I + G_f) K_f^-1 - M_12 M_22^-1 M_21 > 0,
+    so for one constraint K_f < (1 + G_f) / this peak. (The proof's sufficient bound
+    1 / sup lambda_max(M(r)) is stricter and would reject the paper's K_f = 0.04.)
+    """
+    m = surface.constraint_count
+    peak = 0.0
+    for motion in motions:
+        q, qd = state_on_surface(model, surface, motion, np.zeros_like(motion), elbow)
+        basis = inertia_basis(model, task_kinematics(model, surface, q, qd))
+        inertia = (parameters @ basis.reshape(len(parameters), -1)).reshape(basis.shape[1:])
+        coupling = inertia[:m, m:] @ np.linalg.solve(inertia[m:, m:], inertia[m:, :m])
+        peak = max(peak, float(np.linalg.eigvalsh(coupling)[-1]))
+    return peak
+
+
+def _check_scenario(scenario: Scenario) -> None:
+    """Cross-node checks: the reference stays on the surface, presses, and K_f meets Property 6."""
+    model, surface = build_model(scenario.plant), build_surface(scenario.plant)
+    trajectory = build_trajectory(scenario.trajectory)
+    times = np.linspace(0.0, scenario.duration, 401)
+    references = [trajectory.at(t) for t in times]
+    motions = np.array([ref.motion for ref in references])
+    lower, upper = surface.motion_limits()
+    if np.any(motions < lower) or np.any(motions > upper):
+        raise ConfigError(
+            f"{TRAJECTORY_NODE}.motion: r_pd leaves the surface's range [{lower.tolist()}, {upper.tolist()}] "
+            f"(reaches {motions.min():.4g} .. {motions.max():.4g} m)"
+        )
+    forces = np.array([ref.normal_force for ref in references])
+    if np.any(forces >= 0.0):
+        raise ConfigError(
+            f"{TRAJECTORY_NODE}.force: lambda_d must stay negative (pressing on the surface); "
+            f"it reaches {forces.max():.4g} N"
+        )
+    for motion in np.vstack([motions, [scenario.plant["initial_motion"]]]):
+        try:
+            state_on_surface(model, surface, motion, np.zeros_like(motion), scenario.plant["elbow"])
+        except ValueError as error:
+            raise ConfigError(f"{TRAJECTORY_NODE}.motion: r_p = {motion.tolist()} m: {error}") from None
+    peak = force_coupling_peak(
+        model, surface, np.array(scenario.plant["parameters"]), motions[::8], scenario.plant["elbow"]
+    )
+    force_gain = np.array(scenario.controller["force_gain"])
+    bound = (1.0 + np.array(scenario.controller["force_feedback_gain"])) / peak
+    if np.any(force_gain >= bound):
+        raise ConfigError(
+            f"{CONTROLLER_NODE}.force_gain: K_f = {force_gain.tolist()} is not below Property 6's bound "
+            f"{np.round(bound, 4).tolist()} ((1 + G_f) / sup M_12 M_22^-1 M_21 along the reference path, "
+            "true parameters): H of (11) would not be positive definite"
+        )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raise ConfigError naming the key on any problem."""
+    path = Path(path)
+    sections = read_parameter_file(path)
+    known = {SHARED_SECTION, PLANT_NODE, TRAJECTORY_NODE, CONTROLLER_NODE, EXPERIMENT_SECTION}
+    for name in sections:
+        if name not in known:
+            raise ConfigError(f"{path}: {name}: unknown section (known: {', '.join(sorted(known))})")
+    shared_values = sections.get(SHARED_SECTION, {})
+    validate_section(SHARED_SECTION, shared_values, SHARED_SCHEMA)
+    shared = {**{k: s.default for k, s in SHARED_SCHEMA.items()}, **shared_values}
+
+    def node(name: str, schema: dict[str, Spec]) -> dict[str, Any]:
+        return validate_node(name, {**shared_values, **sections.get(name, {})}, {**SHARED_SCHEMA, **schema})
+
+    scenario = Scenario(
+        name=path.stem,
+        plant=node(PLANT_NODE, PLANT_SCHEMA),
+        trajectory=node(TRAJECTORY_NODE, trajectory_schema(shared)),
+        controller=node(CONTROLLER_NODE, CONTROLLER_SCHEMA),
+        experiment=validate_section(EXPERIMENT_SECTION, sections.get(EXPERIMENT_SECTION, {}), EXPERIMENT_SCHEMA),
+    )
+    _check_scenario(scenario)
+    return scenario
+
+
+def override_scenario(scenario: Scenario, changes: dict[str, dict[str, Any]]) -> Scenario:
+    """A copy of the scenario with some parameters changed, validated like a file.
+
+    ``changes`` maps "plant", "trajectory", "controller" or "experiment" to {parameter: value}.
+    """
+    sections = {
+        "plant": (PLANT_NODE, PLANT_SCHEMA),
+        "trajectory": (TRAJECTORY_NODE, None),
+        "controller": (CONTROLLER_NODE, CONTROLLER_SCHEMA),
+    }
+    updated: dict[str, dict[str, Any]] = {}
+    for section, values in changes.items():
+        merged = {**getattr(scenario, section), **values}
+        if section == "experiment":
+            updated[section] = validate_section(EXPERIMENT_SECTION, merged, EXPERIMENT_SCHEMA)
+            continue
+        if section not in sections:
+            raise ConfigError(f"{section}: unknown section (known: plant, trajectory, controller, experiment)")
+        node, schema = sections[section]
+        schema = trajectory_schema(merged) if schema is None else schema
+        updated[section] = validate_node(node, merged, {**SHARED_SCHEMA, **schema})
+    result = dataclasses.replace(scenario, **updated)
+    _check_scenario(result)
+    return result

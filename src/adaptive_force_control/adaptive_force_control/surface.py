@@ -1,0 +1,131 @@
+"""Rigid constraint surfaces Phi(x) = 0, eq. (2), their task coordinates (4) and friction (3)."""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from . import small_linalg
+
+
+def normal_component(normals: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """lambda = (D D^T)^-1 D F: the normal part of (3) for constraint normals D (rows).
+
+    The friction part of (3) is tangent to the surface (D F_t = 0), so it drops out.
+    """
+    return small_linalg.solve(normals @ normals.T, normals @ force)
+
+
+class ConstraintSurface(ABC):
+    """m independent rigid hypersurfaces in an n-dimensional task space.
+
+    The task coordinates (4) are r = [r_f; r_p] with r_f = Phi(x) (m entries, zero on the
+    surface) and r_p = Psi(x) (n - m motion coordinates along it).
+    """
+
+    #: dimension n of the end-effector coordinates x
+    dimension: int
+    #: number of constraints m
+    constraint_count: int
+
+    @property
+    def motion_count(self) -> int:
+        """n - m, the number of motion coordinates r_p."""
+        return self.dimension - self.constraint_count
+
+    @abstractmethod
+    def task_coordinates(self, x: np.ndarray) -> np.ndarray:
+        """r(x) = [Phi(x); Psi(x)] of (4), shape (n,)."""
+
+    @abstractmethod
+    def task_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """J_x = dr/dx = [D; J_xp] of (6), shape (n, n)."""
+
+    @abstractmethod
+    def task_jacobian_dot(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
+        """dJ_x/dt along xd, shape (n, n)."""
+
+    @abstractmethod
+    def point(self, motion_coordinates: np.ndarray) -> np.ndarray:
+        """The point x on the surface (r_f = 0) with r_p = motion_coordinates."""
+
+    @abstractmethod
+    def motion_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of r_p over which the surface exists."""
+
+    def friction_directions(self, x: np.ndarray, slip: np.ndarray) -> np.ndarray:
+        """W(x, slip), shape (n, m), with the friction force of (3) F_t = W diag(mu) lambda.
+
+        ``slip`` is the sliding direction in motion coordinates (a unit vector, or zero
+        when the end effector does not slide). Coulomb friction on the environment acts
+        along the end-effector velocity with magnitude mu_i |lambda_i|; lambda < 0 presses,
+        so each column is minus the unit Cartesian sliding direction.
+        """
+        slip = np.asarray(slip, dtype=float)
+        directions = np.zeros((self.dimension, self.constraint_count))
+        if not slip.any():
+            return directions
+        m = self.constraint_count
+        velocity_direction = small_linalg.solve(self.task_jacobian(x), np.concatenate([np.zeros(m), slip]))
+        directions[:] = -(velocity_direction / np.linalg.norm(velocity_direction))[:, None]
+        return directions
+
+    def normal_force(self, x: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """lambda from a Cartesian contact force F at x (see normal_component)."""
+        return normal_component(self.task_jacobian(x)[: self.constraint_count], force)
+
+
+class Semicircle(ConstraintSurface):
+    """The semicircle of Section 4, eqs. (41)-(43), centred on the task-frame origin.
+
+    r_f = sqrt(x^2 + y^2) - R and r_p = R theta with theta = atan2(x, y), so theta = 0 at
+    the top of the circle and r_p grows clockwise; r_f and r_p are orthogonal.
+    """
+
+    dimension = 2
+    constraint_count = 1
+
+    def __init__(self, radius: float):
+        if radius <= 0.0:
+            raise ValueError(f"surface radius must be positive, got {radius}")
+        self.radius = float(radius)
+
+    def task_coordinates(self, x: np.ndarray) -> np.ndarray:
+        return np.array([np.hypot(x[0], x[1]) - self.radius, self.radius * np.arctan2(x[0], x[1])])
+
+    def task_jacobian(self, x: np.ndarray) -> np.ndarray:
+        rho2 = x[0] * x[0] + x[1] * x[1]
+        rho = np.sqrt(rho2)
+        k = self.radius / rho2
+        return np.array([[x[0] / rho, x[1] / rho], [k * x[1], -k * x[0]]])
+
+    def task_jacobian_dot(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
+        px, py = x
+        vx, vy = xd
+        rho2 = px * px + py * py
+        rho = np.sqrt(rho2)
+        rho_dot = (px * vx + py * vy) / rho
+        k = self.radius / rho2
+        k_dot = -2.0 * self.radius * (px * vx + py * vy) / (rho2 * rho2)
+        return np.array(
+            [
+                [vx / rho - px * rho_dot / rho2, vy / rho - py * rho_dot / rho2],
+                [k_dot * py + k * vy, -k_dot * px - k * vx],
+            ]
+        )
+
+    def point(self, motion_coordinates: np.ndarray) -> np.ndarray:
+        theta = float(motion_coordinates[0]) / self.radius
+        return self.radius * np.array([np.sin(theta), np.cos(theta)])
+
+    def motion_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        half = 0.5 * np.pi * self.radius
+        return np.array([-half]), np.array([half])
+
+    def friction_directions(self, x: np.ndarray, slip: np.ndarray) -> np.ndarray:
+        """Eq. (43): F_t = -[cos theta; -sin theta] mu sgn(rd_p) f_n, theta = atan2(x, y)."""
+        px, py = x.tolist()
+        scale = -float(slip[0]) / math.hypot(px, py)
+        return np.array([[py * scale], [-px * scale]])
