@@ -124,11 +124,9 @@ def test_coriolis_matrix_is_christoffel_form_of_inertia(scara, true_beta):
     rng = np.random.default_rng(2)
     for q, qd in zip(*random_joint_states(rng), strict=True):
         beta = true_beta if rng.uniform() < 0.5 else beta_of(physical_parameters(rng, scara), scara.l1)
-        # dm[k, i, j] = dM_ij / dq_k
+        # dm[k, i, j] = dM_ij / dq_k;  c_ijk = (dM_ij / dq_k + dM_ik / dq_j - dM_jk / dq_i) / 2
         dm = np.array([central_difference(lambda p, b=beta: scara.inertia(p, b), q, e) for e in np.eye(2)])
-        christoffel = 0.5 * (
-            np.einsum("kij->ijk", dm) + np.einsum("jik->ijk", dm) - dm
-        )  # c_ijk = (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) / 2
+        christoffel = 0.5 * (np.einsum("kij->ijk", dm) + np.einsum("jik->ijk", dm) - dm)
         coriolis = scara.coriolis(q, qd, beta)
         np.testing.assert_allclose(coriolis, christoffel @ qd, rtol=0.0, atol=1e-7)
         np.testing.assert_allclose(coriolis @ qd, christoffel @ qd @ qd, rtol=0.0, atol=1e-7)
@@ -370,25 +368,43 @@ def test_parameter_regressor_reproduces_eq_15(scara, semicircle, model_class):
             np.testing.assert_allclose(regressor @ beta_hat + known, full, rtol=0.0, atol=1e-12 * np.abs(full).max())
 
 
+def near_surface_states(model, surface, rng, count):
+    """(q, qd, on_surface): on-surface states and each with q moved off the surface by up to 0.1 rad."""
+    for q, qd in surface_states(model, surface, rng, count):
+        yield q, qd, True
+        yield q + rng.uniform(-0.1, 0.1, 2), qd, False
+
+
 @pytest.mark.parametrize("slip", [1.0, -1.0])
-def test_friction_directions_regressor_and_matrix(scara, semicircle, slip):
+def test_friction_directions_are_the_generic_tangent(scara, semicircle, slip):
+    """Eq. (43) equals the base class's -J_x^-1 [0; slip] (normalised), on and off the surface."""
     rng = np.random.default_rng(16)
     slip_vector = np.array([slip])
-    for q, qd in surface_states(scara, semicircle, rng, 50):
+    for q, qd, on_surface in near_surface_states(scara, semicircle, rng, 50):
+        x = scara.forward_kinematics(q)
+        directions = semicircle.friction_directions(x, slip_vector)
+        np.testing.assert_allclose(
+            directions, ConstraintSurface.friction_directions(semicircle, x, slip_vector), rtol=0.0, atol=1e-14
+        )
+        np.testing.assert_allclose(semicircle.task_jacobian(x)[:1] @ directions, 0.0, atol=1e-15)  # D W = 0
+        np.testing.assert_allclose(np.linalg.norm(directions), 1.0, rtol=1e-14)
+        if on_surface:  # W lambda (lambda < 0) points along the sliding velocity: the force on the environment
+            xd = scara.jacobian(q) @ qd
+            sliding = np.sign(semicircle.task_jacobian(x)[1] @ xd)
+            np.testing.assert_allclose(directions[:, 0] @ xd / np.linalg.norm(xd), -slip * sliding, rtol=1e-12)
+
+
+@pytest.mark.parametrize("slip", [1.0, -1.0])
+def test_friction_matrix_and_regressor(scara, semicircle, slip):
+    """B = J_x^-T W diag(mu) of (9) and Y_mu mu = B lambda of (16), on and off the surface."""
+    rng = np.random.default_rng(17)
+    slip_vector = np.array([slip])
+    for q, qd, _ in near_surface_states(scara, semicircle, rng, 50):
         kin = task_space.task_kinematics(scara, semicircle, q, qd)
         directions = semicircle.friction_directions(kin.x, slip_vector)
-        np.testing.assert_allclose(
-            directions, ConstraintSurface.friction_directions(semicircle, kin.x, slip_vector), rtol=0.0, atol=1e-14
-        )
-        normal = kin.task_jacobian[:1]
-        np.testing.assert_allclose(normal @ directions, 0.0, atol=1e-15)  # friction is tangent: D W = 0
-        np.testing.assert_allclose(np.linalg.norm(directions), 1.0, rtol=1e-14)
-        # W lambda with lambda < 0 (pressing) points along the sliding velocity: the force on the environment
-        if np.sign(kin.rd[1]) == slip:
-            np.testing.assert_allclose(directions[:, 0] @ kin.xd / np.linalg.norm(kin.xd), -1.0, rtol=1e-12)
         mu, normal_force = rng.uniform(0.0, 1.0, 1), rng.uniform(-30.0, 0.0, 1)
         friction = task_space.friction_matrix(semicircle, kin, mu, slip_vector)
-        np.testing.assert_allclose(kin.task_jacobian.T @ friction, directions * mu, rtol=0.0, atol=1e-13)  # J_x^-T L^T
+        np.testing.assert_allclose(kin.task_jacobian.T @ friction, directions * mu, rtol=0.0, atol=1e-13)
         np.testing.assert_allclose(
             task_space.friction_regressor(semicircle, kin, slip_vector, normal_force) @ mu,
             friction @ normal_force,
@@ -398,7 +414,7 @@ def test_friction_directions_regressor_and_matrix(scara, semicircle, slip):
 
 
 def test_friction_vanishes_without_slip(scara, semicircle):
-    rng = np.random.default_rng(17)
+    rng = np.random.default_rng(21)
     for q, _ in surface_states(scara, semicircle, rng, 10):
         x = scara.forward_kinematics(q)
         zero = np.zeros(1)

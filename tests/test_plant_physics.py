@@ -70,12 +70,14 @@ def task_space_normal_force(sim):
 @pytest.mark.parametrize("friction, elbow", [(0.0, "up"), (MU, "down")])
 def test_constraint_holds_over_long_run(scara, semicircle, true_beta, friction, elbow):
     sim = make_plant(scara, semicircle, true_beta, -0.1, 0.0, elbow, friction)
-    worst_phi, motions = 0.0, []
+    worst_phi, worst_rate, motions = 0.0, 0.0, []
     for _ in range(4000):
         sim.step(regulated_torque(sim, sim.time))
-        worst_phi = max(worst_phi, abs(semicircle.task_coordinates(scara.forward_kinematics(sim.q))[0]))
-        motions.append(motion_state(sim)[0])
+        kin = task_space.task_kinematics(scara, semicircle, sim.q, sim.qd)
+        worst_phi, worst_rate = max(worst_phi, abs(kin.r[0])), max(worst_rate, abs(kin.rd[0]))
+        motions.append(kin.r[1])
     assert worst_phi < 1e-12
+    assert worst_rate < 1e-14  # d Phi / dt = J_qf qd, m/s
     assert sim.max_constraint_drift < 1e-9
     assert np.ptp(motions) > 0.015  # the end effector really travelled
     if friction:
@@ -238,8 +240,8 @@ def test_reversal_against_strong_push_slides_back(scara, semicircle, true_beta, 
 @pytest.mark.parametrize("direction", [1.0, -1.0])
 @pytest.mark.parametrize("elbow", ["up", "down"])
 def test_reversal_inside_friction_cone_sticks(scara, semicircle, true_beta, elbow, direction):
-    """|T_p| = 1 N < mu |lambda| = 2 N: the end effector stops once and stays exactly at rest."""
-    task_torque = np.array([PRELOAD, -1.0 * direction])
+    """|T_p| = 1.8 N < mu |lambda| = 2 N: the end effector stops once and stays exactly at rest."""
+    task_torque = np.array([PRELOAD, -1.8 * direction])
     sim = make_plant(scara, semicircle, true_beta, -0.1, 0.1 * direction, elbow, MU, task_torque)
     velocities = velocity_history(sim, task_torque, 120)
     assert len(sim.reversals) == 1
@@ -259,8 +261,9 @@ def test_reversal_inside_friction_cone_sticks(scara, semicircle, true_beta, elbo
     np.testing.assert_allclose(reading.normal_force, [PRELOAD], rtol=1e-12)
 
 
-@pytest.mark.parametrize("push", [3.0, -3.0])
+@pytest.mark.parametrize("push", [2.2, -2.2])
 def test_push_beyond_friction_cone_starts_sliding_from_rest(scara, semicircle, true_beta, push):
+    """|T_p| = 2.2 N > mu |lambda| = 2 N."""
     task_torque = (PRELOAD, push)
     sim = make_plant(scara, semicircle, true_beta, -0.1, 0.0, "down", MU, task_torque)
     velocities = velocity_history(sim, task_torque, 40)

@@ -34,10 +34,16 @@ def metrics_table(metrics: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _cell(text: str) -> str:
+    """Table cell text: a literal | (as in |e_f|) must not end the cell."""
+    return text.replace("|", "\\|")
+
+
 def claims_table(claims: list[Claim]) -> list[str]:
     lines = ["| claim | reproduced | measured |", "|---|---|---|"]
     for claim in claims:
-        lines.append(f"| {claim.statement} | {'yes' if claim.reproduced else '**no**'} | {claim.evidence} |")
+        verdict = "yes" if claim.reproduced else "**no**"
+        lines.append(f"| {_cell(claim.statement)} | {verdict} | {_cell(claim.evidence)} |")
     return lines
 
 
