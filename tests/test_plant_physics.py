@@ -134,6 +134,21 @@ def test_friction_dissipates_mu_lambda_times_speed(scara, semicircle, true_beta,
     )
 
 
+@pytest.mark.parametrize("elbow", ["up", "down"])
+def test_friction_of_a_pulling_bilateral_contact_still_dissipates(scara, semicircle, true_beta, elbow):
+    """Zero torque, bilateral contact pulling (lambda > 0): friction mu |lambda| still brakes the slide."""
+    sim = make_plant(scara, semicircle, true_beta, -0.15, 0.3, elbow, MU, task_torque=(0.0, 0.0), unilateral=False)
+    energy = sim.kinetic_energy()
+    assert sim.measure().normal_force[0] > 1.0
+    for _ in range(40):
+        sim.step(np.zeros(2))
+        measured = sim.measure()
+        _, tangent = surface_frame(semicircle, scara.forward_kinematics(sim.q))
+        along_velocity = np.sign(motion_state(sim)[1]) * tangent
+        assert measured.contact_force @ along_velocity == pytest.approx(MU * abs(measured.normal_force[0]), rel=1e-9)
+    assert sim.kinetic_energy() < energy
+
+
 # ------------------------------------------------------------------------------ convergence
 @pytest.mark.parametrize("friction, elbow, push", [(0.0, "up", 0.3), (MU, "down", 3.5)])
 def test_substep_refinement_converges_at_fourth_order(scara, semicircle, true_beta, friction, elbow, push):

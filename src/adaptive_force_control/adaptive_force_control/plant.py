@@ -106,7 +106,8 @@ class ConstrainedPlant:
         self.surface = surface
         self.parameters = np.asarray(parameters, dtype=float)
         self.friction = np.asarray(friction, dtype=float)
-        if surface.motion_count != 1 and np.any(self.friction != 0.0):
+        self._has_friction = bool(np.any(self.friction != 0.0))
+        if surface.motion_count != 1 and self._has_friction:
             raise ValueError(
                 "Coulomb friction is simulated for surfaces with one motion coordinate; "
                 f"this surface has {surface.motion_count}"
@@ -121,7 +122,7 @@ class ConstrainedPlant:
         self.qd = np.asarray(velocity, dtype=float).copy()
         self.torque = np.zeros(model.dof) if initial_torque is None else np.asarray(initial_torque, dtype=float)
         self.max_constraint_drift = 0.0
-        self.reversals: list[float] = []
+        self.reversals: list[float] = []  # times the sliding velocity reached zero (with friction)
         self._lower, self._upper = surface.motion_limits()
         self._check_configuration()
         self.slip = self._slip_from_state()
@@ -166,7 +167,8 @@ class ConstrainedPlant:
         constraint_rows_dot = surface.task_jacobian_dot(x, xd)[:m] @ jacobian + task_jacobian[:m] @ model.jacobian_dot(
             q, qd
         )
-        force_directions = task_jacobian[:m].T + surface.friction_directions(x, slip) * self.friction
+        friction = surface.friction_directions(x, slip) * self.friction
+        force_directions = task_jacobian[:m].T + friction
         system = np.zeros((n + m, n + m))
         system[:n, :n] = model.inertia(q, self.parameters)
         system[:n, n:] = jacobian.T @ force_directions
@@ -175,6 +177,13 @@ class ConstrainedPlant:
         rhs[:n] = self.torque - model.coriolis(q, qd, self.parameters) @ qd - model.gravity(q, self.parameters)
         rhs[n:] = -constraint_rows_dot @ qd
         solution = np.linalg.solve(system, rhs)
+        pulling = solution[n:] > 0.0
+        if self._has_friction and not self.unilateral and pulling.any():
+            # (3) is written for pressing contact (lambda < 0); a bilateral contact that pulls
+            # still has friction mu |lambda| against the motion, so flip those columns.
+            force_directions = task_jacobian[:m].T + friction * np.where(pulling, -1.0, 1.0)
+            system[:n, n:] = jacobian.T @ force_directions
+            solution = np.linalg.solve(system, rhs)
         return solution[:n], solution[n:], force_directions
 
     def _static_force(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -195,7 +204,7 @@ class ConstrainedPlant:
         return force, normal
 
     def _stuck(self, slip: np.ndarray) -> bool:
-        return bool(np.any(self.friction != 0.0)) and not slip.any()
+        return self._has_friction and not slip.any()
 
     def _rk4(
         self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray, h: float
@@ -222,7 +231,7 @@ class ConstrainedPlant:
                 return
         q, qd, normal = self._rk4(self.q, self.qd, self.slip, h)
         self._check_contact(normal)
-        if self.slip.any() and float(self.motion_velocity(q, qd) @ self.slip) < 0.0:
+        if self._has_friction and float(self.motion_velocity(q, qd) @ self.slip) < 0.0:
             crossing = self._locate_reversal(h)
             q, qd, _ = self._rk4(self.q, self.qd, self.slip, crossing)
             q = self._project_position(q)
@@ -265,7 +274,7 @@ class ConstrainedPlant:
     def _slip_at_rest(self, q: np.ndarray) -> np.ndarray:
         """Sliding direction starting from rest: stick inside the friction cone, else slide."""
         zero = np.zeros(self.surface.motion_count)
-        if not np.any(self.friction != 0.0):
+        if not self._has_friction:
             return zero
         _, normal, tangential = self._static_force(q)
         if np.linalg.norm(tangential) <= float(np.sum(self.friction * np.abs(normal))):
@@ -279,9 +288,10 @@ class ConstrainedPlant:
         return zero
 
     def _slip_from_state(self) -> np.ndarray:
+        """Sliding direction of the initial state (zero without friction, where it plays no part)."""
         motion_velocity = self.motion_velocity(self.q, self.qd)
         speed = float(np.linalg.norm(motion_velocity))
-        if speed == 0.0:
+        if speed == 0.0 or not self._has_friction:
             return self._slip_at_rest(self.q)
         return motion_velocity / speed
 

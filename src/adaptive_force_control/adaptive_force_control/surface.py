@@ -60,8 +60,9 @@ class ConstraintSurface(ABC):
 
         ``slip`` is the sliding direction in motion coordinates (a unit vector, or zero
         when the end effector does not slide). Coulomb friction on the environment acts
-        along the end-effector velocity with magnitude mu_i |lambda_i|; lambda < 0 presses,
-        so each column is minus the unit Cartesian sliding direction.
+        along the end-effector velocity with magnitude mu_i |lambda_i|. As in (3) this is
+        written linear in lambda for pressing contact (lambda < 0, so |lambda| = -lambda):
+        each column is minus the unit Cartesian sliding direction.
         """
         slip = np.asarray(slip, dtype=float)
         directions = np.zeros((self.dimension, self.constraint_count))
