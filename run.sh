@@ -1,12 +1,25 @@
 #!/usr/bin/env bash
-# Main command: run the paper's baseline scenario (in-process for now) and write results.
-#   ./run.sh                       baseline scenario -> out/baseline/
-#   ./run.sh --paper --out DIR     all Section 4 scenarios + DIR/report.md
-#   ./run.sh --in-process --scenario FILE --out DIR
-#   ./run.sh --sensitivity         how much the paper's open modelling choices matter
-#   ./run.sh --help                every option
+# Main command. Without options: the paper's baseline scenario through the ROS 2 graph
+# (plant simulator, trajectory and adaptive controller nodes started with `ros2 run`,
+# every topic recorded to out/ros_baseline/run.mcap, then analysed from the bag alone).
+#
+#   ./run.sh [--scenario FILE] [--duration S] [--realtime] [--out DIR] [--no-figures]
+#   ./run.sh --in-process [--scenario FILE] [--out DIR] ...   the same scenario in one process
+#   ./run.sh --paper --out DIR                                 all Section 4 scenarios + report.md
+#   ./run.sh --sensitivity                                     the paper's open modelling choices
+#   ./run.sh --help
 set -euo pipefail
 cd "$(dirname "$0")"
+in_process=false
+for arg in "$@"; do
+  case "$arg" in
+    --in-process|--paper|--sensitivity) in_process=true ;;
+  esac
+done
 source scripts/venv.sh
 ensure_venv
-PYTHONPATH="$PWD/src/adaptive_force_control${PYTHONPATH:+:$PYTHONPATH}" exec "$VENV/bin/python" -m adaptive_force_control.cli "$@"
+if $in_process; then
+  PYTHONPATH="$PWD/src/adaptive_force_control${PYTHONPATH:+:$PYTHONPATH}" \
+    exec "$VENV/bin/python" -m adaptive_force_control.cli "$@"
+fi
+exec scripts/run_stack.sh "$@"

@@ -51,6 +51,13 @@ class RobotModel(ABC):
         """dJ/dt along qd, shape (n, n)."""
 
     @abstractmethod
+    def tool_rotation(self, q: np.ndarray) -> np.ndarray:
+        """Orientation of the tool (wrist-sensor) frame in the task frame, shape (n, n).
+
+        A vector v_tool measured in the tool frame is rotation @ v_tool in the task frame.
+        """
+
+    @abstractmethod
     def inverse_kinematics(self, x: np.ndarray, branch: str) -> np.ndarray:
         """Joint angles reaching x on the named branch; raises ValueError when out of reach."""
 

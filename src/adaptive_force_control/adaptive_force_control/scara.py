@@ -80,6 +80,12 @@ class ScaraRobot(RobotModel):
             ]
         )
 
+    def tool_rotation(self, q: np.ndarray) -> np.ndarray:
+        """The tool frame's x axis points along link 2, at angle q1 + q2 from the task frame's x."""
+        angle = q[0] + q[1]
+        c, s = math.cos(angle), math.sin(angle)
+        return np.array([[c, -s], [s, c]])
+
     def inverse_kinematics(self, x: np.ndarray, branch: str) -> np.ndarray:
         """Closed-form inverse kinematics.
 

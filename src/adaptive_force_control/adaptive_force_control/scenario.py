@@ -39,6 +39,7 @@ _R = 0.2
 _PAPER_MOTION = -_R * math.pi / 6.0  # r_pd = -(R pi/6)(1 + cos(0.5 pi t))
 
 SHARED_SCHEMA: dict[str, Spec] = {
+    "use_sim_time": Spec("bool", False, doc="ROS 2: follow /clock (set by the run script for simulated runs)"),
     "sample_time": Spec("float", 0.005, minimum=1e-9, doc="controller and sensor sample time T (s)"),
     "joints": Spec("str[]", ["joint1", "joint2"], doc="joint names, in the order of the command array"),
     "robot.model": Spec("str", "scara", choices=("scara",)),
@@ -48,6 +49,9 @@ SHARED_SCHEMA: dict[str, Spec] = {
     "surface.radius": Spec("float", _R, minimum=1e-6, doc="R of (41) (m)"),
     "task.constraint_coordinates": Spec("str[]", ["r_f"], doc="names of r_f entries"),
     "task.motion_coordinates": Spec("str[]", ["r_p"], doc="names of r_p entries"),
+    "task.frame_id": Spec("str", "task", doc="name of the task frame (a wrench in it is F on the surface)"),
+    "sensor.frame_id": Spec("str", "tool0", doc="wrist force sensor frame; turns with the tool"),
+    "sensor.mounting_angle": Spec("float", 0.0, doc="sensor frame's rotation about z from the tool frame (rad)"),
 }
 
 PLANT_SCHEMA: dict[str, Spec] = {
@@ -65,6 +69,16 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "initial_normal_force": Spec("float[]", [0.0], doc="preload lambda held by the torque before t = 0 (N)"),
     "unilateral_contact": Spec("bool", True, doc="stop the run if the surface would have to pull"),
     "min_jacobian_singular_value": Spec("float", 1e-3, minimum=0.0),
+    # ROS node only (the in-process runner ignores these):
+    "mode": Spec(
+        "str", "lockstep", choices=("lockstep", "realtime"), doc="ROS: sample on command or on the wall clock"
+    ),
+    "stop_time": Spec("float", 0.0, minimum=0.0, doc="ROS: stop after this simulated time (s); 0 runs until stopped"),
+    "required_subscribers": Spec("int", 1, minimum=0, doc="ROS: subscribers each output needs before t = 0"),
+    "startup_timeout": Spec("float", 60.0, minimum=0.0, doc="ROS: wall seconds to wait for the graph"),
+    "command_timeout": Spec("float", 10.0, minimum=0.0, doc="ROS lockstep: wall seconds to wait for a command"),
+    "progress_period": Spec("float", 1.0, minimum=0.0, doc="ROS: simulated seconds between progress lines"),
+    "stats_output": Spec("str", "", doc="ROS real-time mode: write latency and jitter figures to this JSON file"),
 }
 
 CONTROLLER_SCHEMA: dict[str, Spec] = {
@@ -84,6 +98,9 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     "sign_at_rest": Spec("str", "zero", choices=tuple(v.value for v in SignAtRest), doc="sgn(0) in Y_mu"),
     "slip_deadband": Spec("float", 0.0, minimum=0.0, doc="sliding speed (m/s) at or below which sgn = sgn(0)"),
     "min_jacobian_singular_value": Spec("float", 1e-6, minimum=0.0),
+    # ROS node only (the in-process runner ignores these):
+    "required_command_subscribers": Spec("int", 1, minimum=0, doc="ROS: command subscribers needed before t = 0"),
+    "required_monitor_subscribers": Spec("int", 0, minimum=0, doc="ROS: ~/estimates, ~/signals subscribers needed"),
 }
 
 EXPERIMENT_SCHEMA: dict[str, Spec] = {
@@ -94,7 +111,10 @@ EXPERIMENT_SCHEMA: dict[str, Spec] = {
 
 def trajectory_schema(shared: dict[str, Any]) -> dict[str, Spec]:
     """Harmonic coefficients per task coordinate; defaults are the paper's r_pd and f_nd."""
-    schema: dict[str, Spec] = {}
+    schema: dict[str, Spec] = {
+        "preview_samples": Spec("int", 1, minimum=0, doc="ROS: publish the reference this many samples ahead"),
+        "required_subscribers": Spec("int", 1, minimum=0, doc="ROS: /reference subscribers needed before t = 0"),
+    }
     paper = {
         "motion": (_PAPER_MOTION, [_PAPER_MOTION], [0.5 * math.pi]),
         "force": (-15.0, [5.0], [math.pi]),

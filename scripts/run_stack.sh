@@ -1,0 +1,220 @@
+#!/usr/bin/env bash
+# Run one scenario through the ROS 2 graph and analyse the bag it writes. Called by run.sh
+# (which prepares the venv); see ./run.sh --help.
+set -euo pipefail
+
+usage() {
+  cat <<'USAGE'
+usage: ./run.sh [--scenario FILE] [--duration S] [--realtime] [--out DIR] [--no-figures]
+                [--startup-timeout S]
+       ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
+
+Runs the scenario through the ROS 2 graph: recorder, adaptive_controller, trajectory and
+plant_sim nodes of adaptive_force_control_ros, started with `ros2 run` (or, without a ros2
+command, the same executables found through the ament index). Writes DIR/run.mcap (every
+topic), DIR/metrics.json, DIR/timeseries.csv and the figures computed from the bag alone,
+and DIR/logs/<node>.log.
+
+  --scenario FILE      scenario parameter file (default config/scenarios/baseline.yaml)
+  --duration S         simulated time in s (default: the scenario's experiment.duration)
+  --realtime           the simulator follows the wall clock and holds the last command;
+                       default is lockstep (one sample per command, faster than real time)
+  --out DIR            output folder (default out/ros_<scenario>)
+  --no-figures         skip the PNG figures
+  --startup-timeout S  wall seconds the graph may take to come up (default 60)
+USAGE
+}
+
+scenario=config/scenarios/baseline.yaml
+duration=""
+mode=lockstep
+out=""
+figures=true
+startup_timeout=60
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) scenario="${2:?--scenario needs a file}"; shift 2 ;;
+    --duration) duration="${2:?--duration needs seconds}"; shift 2 ;;
+    --realtime) mode=realtime; shift ;;
+    --out) out="${2:?--out needs a folder}"; shift 2 ;;
+    --no-figures) figures=false; shift ;;
+    --startup-timeout) startup_timeout="${2:?--startup-timeout needs seconds}"; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "error: unknown option $1 (see ./run.sh --help)" >&2; exit 2 ;;
+  esac
+done
+[ -f "$scenario" ] || { echo "error: scenario file $scenario not found" >&2; exit 2; }
+[[ "$startup_timeout" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --startup-timeout needs seconds" >&2; exit 2; }
+[[ "$startup_timeout" == *.* ]] || startup_timeout="$startup_timeout.0"  # a ROS 2 double
+scenario="$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")"
+name="$(basename "$scenario" .yaml)"
+out="${out:-out/ros_$name}"
+mkdir -p "$out/logs"
+out="$(cd "$out" && pwd)"
+root="$PWD"
+PY="${VENV:-$root/.venv}/bin/python"
+
+# Validate the scenario (every key, before anything starts) and read its duration.
+planned="$(PYTHONPATH="$root/src/adaptive_force_control" "$PY" - "$scenario" "$duration" <<'PYCODE'
+import sys
+from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.scenario import load_scenario, override_scenario
+try:
+    scenario = load_scenario(sys.argv[1])
+    if sys.argv[2]:
+        scenario = override_scenario(scenario, {"experiment": {"duration": float(sys.argv[2])}})
+except (ConfigError, ValueError) as error:
+    sys.exit(f"configuration error: {error}")
+print(scenario.duration)
+PYCODE
+)" || exit 2
+rm -f "$out/run.mcap"
+
+echo "building the workspace (colcon build in ros2_ws) ..."
+(cd ros2_ws && colcon build --event-handlers console_cohesion- > "$out/logs/colcon.log" 2>&1) || {
+  echo "error: colcon build failed; last lines of $out/logs/colcon.log:" >&2
+  tail -n 30 "$out/logs/colcon.log" >&2
+  exit 1
+}
+set +u
+# shellcheck disable=SC1091
+source ros2_ws/install/setup.bash
+set -u
+
+# `ros2 run PKG EXE ARGS`, or what it does: find PKG's prefix in the ament index and run
+# the one executable <prefix>/lib/PKG/EXE.
+ros2_run() {
+  local package="$1" executable="$2"
+  shift 2
+  if command -v ros2 >/dev/null 2>&1; then
+    exec ros2 run "$package" "$executable" "$@"
+  fi
+  local prefix
+  IFS=: read -r -a prefixes <<< "${AMENT_PREFIX_PATH:-}"
+  for prefix in "${prefixes[@]}"; do
+    if [ -f "$prefix/share/ament_index/resource_index/packages/$package" ]; then
+      if [ -x "$prefix/lib/$package/$executable" ]; then
+        exec "$prefix/lib/$package/$executable" "$@"
+      fi
+      echo "error: package '$package' has no executable '$executable' in $prefix/lib/$package" >&2
+      exit 1
+    fi
+  done
+  echo "error: package '$package' not found in the ament index (AMENT_PREFIX_PATH=${AMENT_PREFIX_PATH:-})" >&2
+  exit 1
+}
+
+declare -A pids=()
+order=()
+start_node() {
+  local node="$1"
+  shift
+  (ros2_run adaptive_force_control_ros "$@") > "$out/logs/$node.log" 2>&1 &
+  pids[$node]=$!
+  order+=("$node")
+}
+
+stop_nodes() {
+  local node pid waited
+  for node in "$@"; do
+    pid="${pids[$node]:-}"
+    [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && kill -INT "$pid" 2>/dev/null || true
+  done
+  for node in "$@"; do
+    pid="${pids[$node]:-}"
+    [ -n "$pid" ] || continue
+    waited=0
+    while kill -0 "$pid" 2>/dev/null && [ $waited -lt 100 ]; do sleep 0.1; waited=$((waited + 1)); done
+    if kill -0 "$pid" 2>/dev/null; then
+      echo "warning: $node did not stop within 10 s of SIGINT; killing it" >&2
+      kill -KILL "$pid" 2>/dev/null || true
+    fi
+    wait "$pid" 2>/dev/null || true
+    unset "pids[$node]"
+  done
+}
+
+fail_node() {
+  local node="$1" code="$2"
+  echo "error: node $node exited with status $code; last lines of $out/logs/$node.log:" >&2
+  tail -n 20 "$out/logs/$node.log" | sed 's/^/    /' >&2
+  stop_nodes "${order[@]}"
+  exit 1
+}
+
+on_interrupt() {
+  echo
+  echo "interrupted: stopping the nodes ..." >&2
+  stop_nodes plant_sim trajectory adaptive_controller recorder
+  exit 130
+}
+trap on_interrupt INT TERM
+
+params=(--ros-args --params-file "$scenario")
+echo "starting the nodes ($mode mode, ${planned} s simulated; logs in $out/logs)"
+start_node recorder recorder --ros-args -p "output:=$out/run.mcap" -p use_sim_time:=true
+start_node adaptive_controller adaptive_controller "${params[@]}" -p use_sim_time:=true \
+  -p required_command_subscribers:=2 -p required_monitor_subscribers:=1
+start_node trajectory trajectory "${params[@]}" -p use_sim_time:=true -p required_subscribers:=2
+
+# The graph is ready for the plant once the recorder records every topic published so far.
+wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)
+deadline=$((SECONDS + ${startup_timeout%.*}))
+while true; do
+  for node in "${order[@]}"; do
+    if ! kill -0 "${pids[$node]}" 2>/dev/null; then
+      wait "${pids[$node]}" && code=0 || code=$?
+      fail_node "$node" "$code"
+    fi
+  done
+  missing=()
+  for topic in "${wanted[@]}"; do
+    grep -q "recording $topic " "$out/logs/recorder.log" 2>/dev/null || missing+=("$topic")
+  done
+  [ ${#missing[@]} -eq 0 ] && break
+  if [ $SECONDS -ge $deadline ]; then
+    echo "error: the graph did not come up within ${startup_timeout} s: the recorder has not seen ${missing[*]}" >&2
+    stop_nodes "${order[@]}"
+    exit 1
+  fi
+  sleep 0.1
+done
+start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$planned" \
+  -p required_subscribers:=2 -p "startup_timeout:=$startup_timeout" -p "stats_output:=$out/plant_stats.json"
+
+# Progress in simulated time until the plant finishes; any node dying first is an error.
+shown=""
+plant_code=""
+while [ -z "$plant_code" ]; do
+  sleep 0.25
+  line="$(grep -o 'sim time [0-9.]* / [0-9.]* s' "$out/logs/plant_sim.log" 2>/dev/null | tail -n 1 || true)"
+  if [ -n "$line" ] && [ "$line" != "$shown" ]; then
+    echo "  $line"
+    shown="$line"
+  fi
+  for node in "${order[@]}"; do
+    if ! kill -0 "${pids[$node]}" 2>/dev/null; then
+      wait "${pids[$node]}" && code=0 || code=$?
+      if [ "$node" = plant_sim ]; then
+        plant_code=$code
+        unset "pids[plant_sim]"
+      else
+        fail_node "$node" "$code"
+      fi
+    fi
+  done
+done
+case "$plant_code" in
+  0) echo "run complete: stopping the nodes" ;;
+  3) echo "warning: the simulated plant ended the run early:" >&2
+     grep -h "stopped the run" "$out/logs/plant_sim.log" | tail -n 1 | sed 's/^/    /' >&2 ;;
+  *) fail_node plant_sim "$plant_code" ;;
+esac
+stop_nodes trajectory adaptive_controller recorder
+
+echo "analysing $out/run.mcap (from the bag alone) ..."
+analysis=("$PY" -m adaptive_force_control_ros.bag_analysis "$out/run.mcap" --out "$out" --duration "$planned"
+  --scenario "$scenario")
+$figures || analysis+=(--no-figures)
+"${analysis[@]}"
+echo "results in $out"

@@ -1,0 +1,1 @@
+"""Yao & Tomizuka adaptive motion and force control: the ROS-free core."""

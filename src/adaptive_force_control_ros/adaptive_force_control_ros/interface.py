@@ -1,0 +1,139 @@
+"""The interface contract: topic names, QoS, stamps, and message <-> core conversions.
+
+Only translation lives here; the math is the core's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from adaptive_force_control.trajectory import Reference
+
+CLOCK_TOPIC = "/clock"
+JOINT_STATES_TOPIC = "/joint_states"
+WRENCH_TOPIC = "/ft_sensor/wrench"
+REFERENCE_TOPIC = "/reference"
+COMMAND_TOPIC = "/effort_controller/commands"
+#: relative names: they land under the controller's node name, e.g. /adaptive_controller/estimates
+ESTIMATES_TOPIC = "~/estimates"
+SIGNALS_TOPIC = "~/signals"
+
+#: every topic of the loop: reliable, deep enough that a lockstep burst is never dropped
+LOOP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def sample_period_ns(sample_time: float) -> int:
+    return round(sample_time * 1e9)
+
+
+def to_stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def from_stamp(stamp: Time) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def clock_message(ns: int) -> Clock:
+    return Clock(clock=to_stamp(ns))
+
+
+def joint_state_message(
+    ns: int, names: Sequence[str], position: np.ndarray, velocity: np.ndarray, effort: np.ndarray
+) -> JointState:
+    msg = JointState()
+    msg.header.stamp = to_stamp(ns)
+    msg.name = list(names)
+    msg.position = position.tolist()
+    msg.velocity = velocity.tolist()
+    msg.effort = effort.tolist()
+    return msg
+
+
+def joint_state_by_name(msg: JointState, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """q and dq/dt in the order of ``names``, matched by joint name (never by order)."""
+    index = {name: i for i, name in enumerate(msg.name)}
+    missing = [name for name in names if name not in index]
+    if missing:
+        raise KeyError(f"joint state lacks joints {missing} (it has {list(msg.name)})")
+    if len(msg.velocity) != len(msg.name) or len(msg.position) != len(msg.name):
+        raise KeyError("joint state needs a position and a velocity for every joint")
+    order = [index[name] for name in names]
+    return np.array([msg.position[i] for i in order]), np.array([msg.velocity[i] for i in order])
+
+
+def wrench_message(ns: int, frame_id: str, force: np.ndarray) -> WrenchStamped:
+    """A planar force as a wrench at the sensor origin (no moment, z = 0)."""
+    msg = WrenchStamped()
+    msg.header.stamp = to_stamp(ns)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x, msg.wrench.force.y = (float(v) for v in force[:2])
+    return msg
+
+
+def wrench_force(msg: WrenchStamped) -> np.ndarray:
+    return np.array([msg.wrench.force.x, msg.wrench.force.y])
+
+
+def reference_message(
+    ns: int, constraint_names: Sequence[str], motion_names: Sequence[str], reference: Reference
+) -> JointTrajectory:
+    """r_f entries carry lambda_d in effort; r_p entries carry r_pd, dr_pd, d2r_pd."""
+    m = len(constraint_names)
+    point = JointTrajectoryPoint()
+    point.positions = [0.0] * m + reference.motion.tolist()
+    point.velocities = [0.0] * m + reference.motion_velocity.tolist()
+    point.accelerations = [0.0] * m + reference.motion_acceleration.tolist()
+    point.effort = reference.normal_force.tolist() + [0.0] * len(motion_names)
+    msg = JointTrajectory()
+    msg.header.stamp = to_stamp(ns)
+    msg.joint_names = [*constraint_names, *motion_names]
+    msg.points = [point]
+    return msg
+
+
+def reference_from_message(
+    msg: JointTrajectory, constraint_names: Sequence[str], motion_names: Sequence[str]
+) -> Reference:
+    """The reference of the message's first point, matched by task-coordinate name."""
+    index = {name: i for i, name in enumerate(msg.joint_names)}
+    missing = [name for name in [*constraint_names, *motion_names] if name not in index]
+    if missing or not msg.points:
+        raise KeyError(f"reference lacks coordinates {missing} or has no point (has {list(msg.joint_names)})")
+    point = msg.points[0]
+    motion = [index[name] for name in motion_names]
+    constraint = [index[name] for name in constraint_names]
+    return Reference(
+        from_stamp(msg.header.stamp) * 1e-9,
+        np.array([point.positions[i] for i in motion]),
+        np.array([point.velocities[i] for i in motion]),
+        np.array([point.accelerations[i] for i in motion]),
+        np.array([point.effort[i] for i in constraint]),
+    )
+
+
+def named_values_message(ns: int, names: Sequence[str], values: Sequence[float]) -> JointState:
+    """A stamped, element-named vector: a JointState with the values in ``position``."""
+    msg = JointState()
+    msg.header.stamp = to_stamp(ns)
+    msg.name = list(names)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def command_message(torque: np.ndarray) -> Float64MultiArray:
+    return Float64MultiArray(data=torque.tolist())

@@ -1,0 +1,233 @@
+"""Record every topic of the ROS graph into one crash-safe MCAP file, like ``ros2 bag record -a``.
+
+Parameters: ``output`` (path of the .mcap, required; its folder must exist; an existing
+file is replaced only with ``overwrite:=true``), ``chunk_seconds`` and ``chunk_bytes``
+(when a chunk is written: a crash loses at most about ``chunk_seconds`` of data),
+``discovery_period`` (how often the graph is searched for new topics) and ``exclude``
+(topic names not to record). Hidden topics (a name part starting with ``_``) are skipped,
+as ``ros2 bag record -a`` does.
+
+Each topic with publishers and exactly one type gets a raw subscription whose QoS is adapted
+to its publishers (reliable only if all are, transient_local only if all are; keep_last
+1000 so a faster-than-real-time burst is not dropped), a ``ros2msg`` schema with the full
+message definition and a ``cdr`` channel whose ``offered_qos_profiles`` metadata holds the
+publishers' QoS in rosbag2's (Jazzy, metadata version 9) YAML form. A message's log and
+publish time are this node's clock at reception (sim time with ``use_sim_time:=true``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.subscription import Subscription
+from rclpy.topic_endpoint_info import TopicEndpointInfo
+
+from adaptive_force_control.parameters import ConfigError, Spec, validate_section
+from adaptive_force_control_ros.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
+from adaptive_force_control_ros.message_definitions import MessageDefinitionNotFound, full_message_definition
+from adaptive_force_control_ros.node_runtime import run_node
+from adaptive_force_control_ros.ros_parameters import declare
+
+NODE_NAME = "recorder"
+SUBSCRIPTION_DEPTH = 1000
+FLUSH_CHECKS_PER_CHUNK = 4
+
+PARAMETERS: dict[str, Spec] = {
+    "output": Spec("str", "", doc="path of the .mcap file to write (its folder must exist)"),
+    "overwrite": Spec("bool", False, doc="replace an existing output file"),
+    "chunk_seconds": Spec("float", 0.5, minimum=0.01, doc="write the open chunk after this many seconds (wall clock)"),
+    "chunk_bytes": Spec("int", DEFAULT_CHUNK_BYTES, minimum=1024, doc="write the open chunk beyond this size"),
+    "discovery_period": Spec("float", 0.2, minimum=0.01, doc="seconds between searches for new topics"),
+    "exclude": Spec("str[]", [], doc="topic names not to record"),
+}
+
+
+@dataclass
+class RecordedTopic:
+    """One topic being recorded: its type, MCAP channel and raw subscription."""
+
+    name: str
+    type_name: str
+    channel_id: int
+    subscription: Subscription
+
+
+def _duration_yaml(duration: Duration) -> dict[str, int]:
+    """A duration as rosbag2 writes it (rmw_time_t: sec, nsec; infinite is 9223372036 s 854775807 ns)."""
+    sec, nsec = divmod(duration.nanoseconds, 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def offered_qos_profiles_yaml(profiles: Sequence[QoSProfile]) -> str:
+    """The publishers' QoS as rosbag2 Jazzy stores it in ``offered_qos_profiles``: a YAML list of profiles.
+
+    Same keys, order and policy names (``keep_last``, ``reliable``, ``transient_local``,
+    ``automatic``, ``unknown``...) as rosbag2_storage's QoS encoder for metadata version 9.
+    """
+    entries: list[dict[str, Any]] = [
+        {
+            "history": profile.history.short_key,
+            "depth": profile.depth,
+            "reliability": profile.reliability.short_key,
+            "durability": profile.durability.short_key,
+            "deadline": _duration_yaml(profile.deadline),
+            "lifespan": _duration_yaml(profile.lifespan),
+            "liveliness": profile.liveliness.short_key,
+            "liveliness_lease_duration": _duration_yaml(profile.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": profile.avoid_ros_namespace_conventions,
+        }
+        for profile in profiles
+    ]
+    return yaml.safe_dump(entries, sort_keys=False, default_flow_style=False).rstrip("\n") if entries else ""
+
+
+def adapted_qos(profiles: Sequence[QoSProfile]) -> QoSProfile:
+    """A subscription QoS every publisher matches: reliable / transient_local only if all publishers are."""
+    reliable = all(profile.reliability == QoSReliabilityPolicy.RELIABLE for profile in profiles)
+    transient_local = all(profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for profile in profiles)
+    return QoSProfile(
+        history=QoSHistoryPolicy.KEEP_LAST,
+        depth=SUBSCRIPTION_DEPTH,
+        reliability=QoSReliabilityPolicy.RELIABLE if reliable else QoSReliabilityPolicy.BEST_EFFORT,
+        durability=QoSDurabilityPolicy.TRANSIENT_LOCAL if transient_local else QoSDurabilityPolicy.VOLATILE,
+    )
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of ``pkg/msg/Type``."""
+    package, interface, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{interface}"), name)
+
+
+def is_hidden(topic: str) -> bool:
+    """True for topics ``ros2 bag record -a`` leaves out (a name part starting with ``_``)."""
+    return any(part.startswith("_") for part in topic.split("/"))
+
+
+class RecorderNode(Node):
+    """Subscribes to every topic (also those that appear later) and writes them to one MCAP file."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        params = validate_section(NODE_NAME, declare(self, NODE_NAME, PARAMETERS), PARAMETERS)
+        output = self._checked_output(params["output"], params["overwrite"])
+        self._exclude = set(params["exclude"])
+        self._topics: dict[str, RecordedTopic] = {}
+        self._ignored: set[str] = set()
+        self._schema_ids: dict[str, int] = {}
+        self._closed = False
+        try:
+            self._writer = CheckpointingMcapWriter(
+                output,
+                library=f"adaptive_force_control_ros {NODE_NAME}",
+                chunk_bytes=params["chunk_bytes"],
+                chunk_seconds=params["chunk_seconds"],
+                overwrite=params["overwrite"],
+            )
+        except FileExistsError:
+            raise ConfigError(f"{NODE_NAME}.output: {output} exists; pass overwrite:=true to replace it") from None
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(params["discovery_period"], self._discover, clock=steady)
+        self.create_timer(params["chunk_seconds"] / FLUSH_CHECKS_PER_CHUNK, self._writer.flush_if_due, clock=steady)
+        self.get_logger().info(f"writing {output}")
+
+    @staticmethod
+    def _checked_output(output: str, overwrite: bool) -> Path:
+        """The output path, or ConfigError naming ``output`` if it is empty, has no folder, or exists."""
+        if not output:
+            raise ConfigError(
+                f"{NODE_NAME}.output: required: the path of the .mcap file to write (-p output:=run.mcap)"
+            )
+        path = Path(output).expanduser()
+        if not path.parent.is_dir():
+            raise ConfigError(f"{NODE_NAME}.output: folder {path.parent} does not exist")
+        if path.exists() and not overwrite:
+            raise ConfigError(f"{NODE_NAME}.output: {path} exists; pass overwrite:=true to replace it")
+        return path
+
+    def _discover(self) -> None:
+        """Subscribe to every new topic that has publishers and one type."""
+        for topic, type_names in self.get_topic_names_and_types():
+            if topic in self._topics or topic in self._ignored:
+                continue
+            if topic in self._exclude or is_hidden(topic):
+                self._ignored.add(topic)
+            elif len(type_names) != 1:
+                self.get_logger().warning(f"not recording {topic}: it has several types {type_names}")
+                self._ignored.add(topic)
+            else:
+                publishers = self.get_publishers_info_by_topic(topic)
+                if publishers:
+                    self._subscribe(topic, type_names[0], publishers)
+
+    def _subscribe(self, topic: str, type_name: str, publishers: list[TopicEndpointInfo]) -> None:
+        """Register the topic's schema and channel and create its raw subscription."""
+        try:
+            msg_type = message_class(type_name)
+            if type_name not in self._schema_ids:
+                definition = full_message_definition(type_name).encode()
+                self._schema_ids[type_name] = self._writer.register_schema(type_name, "ros2msg", definition)
+        except (ImportError, AttributeError, ValueError, MessageDefinitionNotFound) as error:
+            self.get_logger().warning(f"not recording {topic} [{type_name}]: {error}")
+            self._ignored.add(topic)
+            return
+        offered = [publisher.qos_profile for publisher in publishers]
+        qos = adapted_qos(offered)
+        self._warn_about_mixed_offers(topic, offered, qos)
+        metadata = {
+            "offered_qos_profiles": offered_qos_profiles_yaml(offered),
+            "topic_type_hash": str(publishers[0].topic_type_hash),
+        }
+        channel_id = self._writer.register_channel(topic, "cdr", self._schema_ids[type_name], metadata)
+        subscription = self.create_subscription(msg_type, topic, partial(self._record, channel_id), qos, raw=True)
+        self._topics[topic] = RecordedTopic(topic, type_name, channel_id, subscription)
+        self.get_logger().info(
+            f"recording {topic} [{type_name}] ({qos.reliability.short_key}, {qos.durability.short_key})"
+        )
+
+    def _warn_about_mixed_offers(self, topic: str, offered: list[QoSProfile], qos: QoSProfile) -> None:
+        """Warn, as rosbag2 does, when only some publishers are reliable or transient_local."""
+        if qos.reliability != QoSReliabilityPolicy.RELIABLE and any(
+            profile.reliability == QoSReliabilityPolicy.RELIABLE for profile in offered
+        ):
+            self.get_logger().warning(f"{topic}: not all publishers are reliable; subscribing best effort")
+        if qos.durability != QoSDurabilityPolicy.TRANSIENT_LOCAL and any(
+            profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for profile in offered
+        ):
+            self.get_logger().warning(f"{topic}: not all publishers are transient_local; latched messages are missed")
+
+    def _record(self, channel_id: int, data: bytes) -> None:
+        """Store one serialized message, stamped with this node's clock."""
+        self._writer.add_message(channel_id, self.get_clock().now().nanoseconds, data)
+
+    def close(self) -> None:
+        """Write the open chunk, finish the file and log the per-topic message counts (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.close()
+        counts = self._writer.message_counts
+        summary = ", ".join(f"{topic}: {counts[recorded.channel_id]}" for topic, recorded in self._topics.items())
+        self.get_logger().info(
+            f"wrote {sum(counts.values())} messages to {self._writer.path} ({summary or 'no topics'})"
+        )
+
+
+def main() -> None:
+    """Entry point ``recorder``."""
+    sys.exit(run_node(RecorderNode))
+
+
+if __name__ == "__main__":
+    main()

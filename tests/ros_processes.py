@@ -1,0 +1,63 @@
+"""Starting and stopping ROS 2 processes in the tests, each run isolated on its own domain."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV = Path(sys.executable).resolve().parents[1]
+PYTHONPATH = f"{ROOT / 'src' / 'adaptive_force_control'}:{ROOT / 'src' / 'adaptive_force_control_ros'}"
+
+
+def isolated_env(**extra: str) -> dict[str, str]:
+    """This machine only, a random domain of its own, the venv as ROS prefix, the sources importable."""
+    env = dict(os.environ)
+    env.update(
+        ROS_DOMAIN_ID=str(random.randint(1, 101)),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        AMENT_PREFIX_PATH=f"{VENV}",
+        PYTHONPATH=PYTHONPATH,
+        PATH=f"{VENV / 'bin'}:{env.get('PATH', '')}",
+        PYTHONUNBUFFERED="1",
+    )
+    env.update(extra)
+    return env
+
+
+def start_module(module: str, args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
+    """python -m MODULE ARGS, output to ``log``."""
+    handle = log.open("w")
+    return subprocess.Popen(
+        [sys.executable, "-m", module, *args], env=env, stdout=handle, stderr=subprocess.STDOUT, cwd=ROOT
+    )
+
+
+def wait_for_line(log: Path, text: str, process: subprocess.Popen, timeout: float = 30.0) -> None:
+    """Wait until ``text`` appears in the log (the process must stay alive meanwhile)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists() and text in log.read_text():
+            return
+        if process.poll() is not None:
+            raise AssertionError(f"{log.name}: process exited with {process.returncode}:\n{log.read_text()}")
+        time.sleep(0.05)
+    raise AssertionError(f"{log.name}: no '{text}' within {timeout} s:\n{log.read_text()}")
+
+
+def stop(*processes: subprocess.Popen, timeout: float = 15.0) -> list[int]:
+    """SIGINT, wait, SIGKILL whatever is left; the exit codes."""
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    codes = []
+    for process in processes:
+        try:
+            codes.append(process.wait(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            process.kill()
+            codes.append(process.wait())
+    return codes
