@@ -5,7 +5,6 @@ import random
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,18 +33,6 @@ def start_module(module: str, args: list[str], env: dict[str, str], log: Path) -
     return subprocess.Popen(
         [sys.executable, "-m", module, *args], env=env, stdout=handle, stderr=subprocess.STDOUT, cwd=ROOT
     )
-
-
-def wait_for_line(log: Path, text: str, process: subprocess.Popen, timeout: float = 30.0) -> None:
-    """Wait until ``text`` appears in the log (the process must stay alive meanwhile)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if log.exists() and text in log.read_text():
-            return
-        if process.poll() is not None:
-            raise AssertionError(f"{log.name}: process exited with {process.returncode}:\n{log.read_text()}")
-        time.sleep(0.05)
-    raise AssertionError(f"{log.name}: no '{text}' within {timeout} s:\n{log.read_text()}")
 
 
 def stop(*processes: subprocess.Popen, timeout: float = 15.0) -> list[int]:

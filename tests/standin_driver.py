@@ -12,6 +12,7 @@ simulator. On exit it saves what it measured and applied to an .npz file.
 import math
 import signal
 import sys
+import time
 
 import numpy as np
 import rclpy
@@ -52,6 +53,8 @@ class StandInDriver(Node):
         self.done = False
         self.log = {"time": [], "q": [], "qd": [], "torque": [], "contact_force": []}
         self.create_timer(0.02, self.start)
+        self.create_timer(0.1, self.repeat_clock)
+        self.last_publish = time.monotonic()
 
     def start(self):
         ready = all(p.get_subscription_count() >= 1 for p in (self.clock, self.states, self.wrench))
@@ -60,7 +63,13 @@ class StandInDriver(Node):
         self.started = True
         self.publish()
 
+    def repeat_clock(self):
+        """Lockstep without a command for 0.1 s: repeat /clock for late-matching subscribers."""
+        if self.started and not self.done and time.monotonic() - self.last_publish > 0.1:
+            self.clock.publish(Clock(clock=rclpy.time.Time(nanoseconds=self.sample * self.period_ns).to_msg()))
+
     def publish(self):
+        self.last_publish = time.monotonic()
         ns = self.sample * self.period_ns
         m = self.plant.measure()
         stamp = rclpy.time.Time(nanoseconds=ns).to_msg()

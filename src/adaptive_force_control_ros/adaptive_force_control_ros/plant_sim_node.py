@@ -37,6 +37,8 @@ from .ros_parameters import declare_and_validate
 
 #: exit status of a run the simulated plant ended early (contact lost, workspace, singularity)
 PLANT_STOPPED = 3
+#: wall seconds without a command after which lockstep repeats the current /clock
+CLOCK_REPEAT_PERIOD = 0.1
 
 
 class PlantSimNode(StoppableNode):
@@ -94,7 +96,7 @@ class PlantSimNode(StoppableNode):
         self.get_logger().info("graph ready: starting at t = 0")
         self.publish_sample()
         if self.lockstep:
-            self.create_timer(0.5, self.check_command_timeout)
+            self.create_timer(CLOCK_REPEAT_PERIOD, self.while_waiting)
         else:
             self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
 
@@ -152,9 +154,18 @@ class PlantSimNode(StoppableNode):
             total = f" / {self.stop_sample * self.period_ns * 1e-9:.2f}" if self.stop_sample else ""
             self.get_logger().info(f"sim time {t:.2f}{total} s")
 
-    def check_command_timeout(self) -> None:
+    def while_waiting(self) -> None:
+        """Lockstep, no command yet: repeat the current /clock, and give up after command_timeout.
+
+        A node whose /clock subscription matched after this sample's clock was sent (rclpy's
+        own time-source readers make the subscriber count ambiguous) learns the time from
+        the repetition instead of waiting forever for a clock that would never come.
+        """
         waited = time.monotonic() - self.last_command_wall
-        if self.awaiting_command and waited > self.params["command_timeout"]:
+        if not self.awaiting_command or waited < CLOCK_REPEAT_PERIOD:
+            return
+        self.clock_pub.publish(interface.clock_message(self.sample * self.period_ns))
+        if waited > self.params["command_timeout"]:
             self.request_exit(
                 1,
                 f"no command for sample {self.sample} (t = {self.sample * self.period_ns * 1e-9:.3f} s) "

@@ -29,7 +29,7 @@ class TrajectoryNode(StoppableNode):
         self.publisher = self.create_publisher(interface.JointTrajectory, interface.REFERENCE_TOPIC, interface.LOOP_QOS)
         self.create_subscription(interface.Clock, interface.CLOCK_TOPIC, self.on_clock, interface.LOOP_QOS)
         self.next_sample = 0
-        self.wanted_until = -1
+        self.wanted_until = params["preview_samples"]  # t = 0 and its preview, before any clock
         # wall-clock timer: on sim time it would wait for the very clock it is waiting to serve
         self.create_timer(0.02, self.publish_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
