@@ -83,18 +83,20 @@ set -u
 
 # `ros2 run PKG EXE ARGS`, or what it does: find PKG's prefix in the ament index and run
 # the one executable <prefix>/lib/PKG/EXE.
+# Background jobs of a non-interactive shell ignore SIGINT; `env --default-signal` gives the
+# node (or ros2 run, which forwards it) back its Ctrl-C, so that SIGINT stops it cleanly.
 ros2_run() {
   local package="$1" executable="$2"
   shift 2
   if command -v ros2 >/dev/null 2>&1; then
-    exec ros2 run "$package" "$executable" "$@"
+    exec env --default-signal=INT ros2 run "$package" "$executable" "$@"
   fi
   local prefix
   IFS=: read -r -a prefixes <<< "${AMENT_PREFIX_PATH:-}"
   for prefix in "${prefixes[@]}"; do
     if [ -f "$prefix/share/ament_index/resource_index/packages/$package" ]; then
       if [ -x "$prefix/lib/$package/$executable" ]; then
-        exec "$prefix/lib/$package/$executable" "$@"
+        exec env --default-signal=INT "$prefix/lib/$package/$executable" "$@"
       fi
       echo "error: package '$package' has no executable '$executable' in $prefix/lib/$package" >&2
       exit 1

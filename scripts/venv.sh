@@ -16,11 +16,10 @@ ensure_venv() {
       python3 -m venv $venv_flags "$VENV" \
         || { echo "error: could not create a virtual environment with python3 -m venv" >&2; exit 1; }
     fi
-    local file
-    for file in $files; do
-      "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r "$file" >&2 \
-        || { echo "error: pip could not install $file into $VENV" >&2; exit 1; }
-    done
+    local file requirements=()
+    for file in $files; do requirements+=(-r "$file"); done
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "${requirements[@]}" >&2 \
+      || { echo "error: pip could not install $files into $VENV" >&2; exit 1; }
     echo "$wanted" > "$stamp"
   fi
   export PATH="$VENV/bin:$PATH"

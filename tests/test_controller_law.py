@@ -52,6 +52,11 @@ def sliding_start(sample_time: float, duration: float, **controller):
     )
 
 
+def trapezoid_integral(values: np.ndarray, step: float) -> float:
+    """Trapezoidal rule over equally spaced samples."""
+    return step * (float(np.sum(values)) - 0.5 * (values[0] + values[-1]))
+
+
 def lyapunov_history(scenario, adaptation_sign: float = 1.0):
     """V of (29) with the true parameters, and W = s^T K_s s + e_p^T R e_p of (31), per sample.
 
@@ -100,7 +105,7 @@ def test_lyapunov_function_decreases_as_eq_31_in_the_continuous_limit():
     for sample_time in (1e-3, 2e-4):
         values, dissipation = lyapunov_history(sliding_start(sample_time, 0.5))
         change = values[-1] - values[0]
-        predicted = -np.trapezoid(dissipation, dx=sample_time)
+        predicted = -trapezoid_integral(dissipation, sample_time)
         assert change < 0.0
         mismatches.append(abs(change - predicted) / abs(change))
         assert np.max(np.diff(values)) < 2e-4 * abs(change)
@@ -112,7 +117,7 @@ def test_lyapunov_function_decreases_as_eq_31_in_the_continuous_limit():
 def test_lyapunov_identity_breaks_with_a_wrong_adaptation_sign():
     values, dissipation = lyapunov_history(sliding_start(2e-4, 0.5), adaptation_sign=-1.0)
     change = values[-1] - values[0]
-    predicted = -np.trapezoid(dissipation, dx=2e-4)
+    predicted = -trapezoid_integral(dissipation, 2e-4)
     assert abs(change - predicted) > 0.05 * abs(predicted)
 
 

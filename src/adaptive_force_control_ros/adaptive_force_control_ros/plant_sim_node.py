@@ -138,14 +138,15 @@ class PlantSimNode(StoppableNode):
         reading = sensor_reading(
             self.model, measured.position, measured.contact_force, self.params["sensor.mounting_angle"]
         )
-        self.clock_pub.publish(interface.clock_message(ns))
         self.published_wall.append(time.monotonic())
+        # what the controller waits for first; /clock (for the trajectory's preview) after
         self.state_pub.publish(
             interface.joint_state_message(
                 ns, self.joints, measured.position, measured.velocity, measured.applied_torque
             )
         )
         self.wrench_pub.publish(interface.wrench_message(ns, self.params["sensor.frame_id"], reading))
+        self.clock_pub.publish(interface.clock_message(ns))
         self.awaiting_command = True
         self.last_command_wall = time.monotonic()
         t = ns * 1e-9
