@@ -260,3 +260,39 @@ def test_duration_option_reaches_every_node(tmp_path):
     assert result.returncode == 0, result.stdout + result.stderr
     assert json.loads((out / "metrics.json").read_text())["samples"] == 101
     assert not (out / "fig02_motion.png").exists()
+
+
+NO_ROS_READER = """
+import importlib.abc, sys
+
+class NoRos(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        top = name.split(".")[0]
+        if top.startswith(("rclpy", "rosidl", "rpyutils", "ament_index")) or top.endswith(("_msgs", "_interfaces")):
+            raise ImportError(f"ROS module {name} is blocked in this test")
+        return None
+
+sys.meta_path.insert(0, NoRos())
+from pathlib import Path
+from rosbags.highlevel import AnyReader
+from adaptive_force_control_ros.bag_analysis import series_from_bag
+
+bag = Path(sys.argv[1])
+with AnyReader([bag]) as reader:
+    decoded = sum(1 for c, _, raw in reader.messages() if reader.deserialize(raw, c.msgtype) is not None)
+series, _ = series_from_bag(bag)
+assert not any(name.startswith(("rclpy", "sensor_msgs", "rosidl")) for name in sys.modules)
+print(decoded, len(series["time"]))
+"""
+
+
+def test_the_bag_decodes_and_analyses_with_no_ros_module_importable(lockstep_run):
+    out, _ = lockstep_run
+    env = {key: value for key, value in isolated_env().items() if key != "AMENT_PREFIX_PATH"}
+    result = subprocess.run(
+        [sys.executable, "-c", NO_ROS_READER, str(out / "run.mcap")], env=env, capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+    decoded, samples = map(int, result.stdout.split())
+    assert samples == SAMPLES
+    assert decoded >= sum(LOOP_TOPICS.values()) + SAMPLES  # the loop topics and /clock, /rosout, ...
