@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-VENV = Path(sys.executable).resolve().parents[1]
+VENV = Path(sys.prefix)
 PYTHONPATH = f"{ROOT / 'src' / 'adaptive_force_control'}:{ROOT / 'src' / 'adaptive_force_control_ros'}"
 
 
