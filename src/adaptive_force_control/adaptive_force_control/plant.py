@@ -234,15 +234,15 @@ class ConstrainedPlant:
         if self._has_friction and float(self.motion_velocity(q, qd) @ self.slip) < 0.0:
             crossing = self._locate_reversal(h)
             q, qd, _ = self._rk4(self.q, self.qd, self.slip, crossing)
-            q = self._project_position(q)
+            q, _ = self._project_position(q)
             qd = np.zeros_like(qd)
             self.reversals.append(start + crossing)
             self.q, self.qd = q, qd
             self.slip = self._slip_at_rest(q)
             if not self._stuck(self.slip):
                 q, qd, _ = self._rk4(q, qd, self.slip, h - crossing)
-        self.q = self._project_position(q)
-        self.qd = self._project_velocity(self.q, qd)
+        self.q, rows = self._project_position(q)
+        self.qd = self._project_velocity(rows, qd)
 
     def _locate_reversal(self, h: float) -> float:
         """Time inside the substep at which the sliding velocity reaches zero (Illinois method)."""
@@ -301,8 +301,11 @@ class ConstrainedPlant:
         m = self.surface.constraint_count
         return self.surface.task_coordinates(x)[:m], self.surface.task_jacobian(x)[:m] @ self.model.jacobian(q)
 
-    def _project_position(self, q: np.ndarray) -> np.ndarray:
-        """Gauss-Newton projection of q onto Phi(x(q)) = 0; records the drift it removed."""
+    def _project_position(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gauss-Newton projection of q onto Phi(x(q)) = 0, and the constraint rows J_qf there.
+
+        Records the drift it removed.
+        """
         phi, rows = self._constraint_rows(q)
         self.max_constraint_drift = max(self.max_constraint_drift, float(np.max(np.abs(phi))))
         for _ in range(_MAX_PROJECTION_ITERATIONS):
@@ -310,10 +313,11 @@ class ConstrainedPlant:
                 break
             q = q - rows.T @ small_linalg.solve(rows @ rows.T, phi)
             phi, rows = self._constraint_rows(q)
-        return q
+        return q, rows
 
-    def _project_velocity(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        _, rows = self._constraint_rows(q)
+    @staticmethod
+    def _project_velocity(rows: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """qd with its component across the constraint (J_qf qd) removed."""
         return qd - rows.T @ small_linalg.solve(rows @ rows.T, rows @ qd)
 
     def _check_contact(self, normal: np.ndarray) -> None:

@@ -58,7 +58,6 @@ class PlantSimNode(StoppableNode):
         self.wrench_pub = self.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
         self.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
         self.sample = 0
-        self.started = False
         self.awaiting_command = False
         self.latest_command: np.ndarray | None = None
         self.started_wall = time.monotonic()
@@ -92,7 +91,6 @@ class PlantSimNode(StoppableNode):
                 self.request_exit(1, f"graph not ready after {self.params['startup_timeout']} s: {'; '.join(missing)}")
             return
         self.ready_timer.cancel()
-        self.started = True
         self.get_logger().info("graph ready: starting at t = 0")
         self.publish_sample()
         if self.lockstep:
