@@ -230,13 +230,14 @@ def test_a_dying_node_fails_the_run_loudly_and_the_killed_recorder_leaves_a_read
         while not (plant_log.exists() and "sim time 3.00" in plant_log.read_text()):
             assert time.monotonic() < deadline and script.poll() is None, "the run did not reach t = 3 s"
             time.sleep(0.05)
+        seen_at = time.monotonic()
         recorder_pid = int(
             subprocess.run(
                 ["pgrep", "-f", f"recorder --ros-args -p output:={out}/run.mcap"], capture_output=True, text=True
             ).stdout.split()[0]
         )
         os.kill(recorder_pid, signal.SIGKILL)
-        killed_at = 3.0
+        killed_at = 3.0 + (time.monotonic() - seen_at)  # sim time follows the wall clock here
         _, stderr = script.communicate(timeout=60)
     finally:
         if script.poll() is None:
@@ -250,7 +251,7 @@ def test_a_dying_node_fails_the_run_loudly_and_the_killed_recorder_leaves_a_read
             if c.topic == "/joint_states"
         ]
     last = max(s.sec + s.nanosec * 1e-9 for s in stamps)
-    assert killed_at - 1.2 < last <= killed_at + 0.5
+    assert killed_at - 1.2 < last <= killed_at + 0.2
     assert len(stamps) == round(last / 0.005) + 1  # nothing missing before the loss
 
 
