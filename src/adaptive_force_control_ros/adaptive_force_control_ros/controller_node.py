@@ -162,12 +162,19 @@ class ControllerNode(StoppableNode):
         return self.outputs_ready
 
     def compute_ready(self) -> None:
-        for ns in sorted(self.states):
-            self.compute(ns)
+        if self.states:
+            self.compute(max(self.states))
 
     def compute(self, ns: int) -> None:
-        """Run the law for sample ``ns`` once its state, wrench and reference are all here."""
-        if ns not in self.states or ns not in self.wrenches or ns not in self.references:
+        """Run the law for sample ``ns`` once its state, wrench and reference are all here.
+
+        Only the newest joint state is computed: in lockstep there is never more than one
+        pending, and in real time a command for an older state would come too late (a burst of
+        stale commands, at start-up for instance, destabilises the loop like a delay would).
+        """
+        if ns not in self.states or ns != max(self.states):
+            return
+        if ns not in self.wrenches or ns not in self.references:
             return
         if not self.subscribers_ready():
             return
@@ -197,8 +204,10 @@ class ControllerNode(StoppableNode):
             )
         )
         self.last_computed = ns
+        for stamp in [stamp for stamp in self.states if stamp < ns]:
+            del self.states[stamp]
         oldest = ns - STALE_SAMPLES * self.period_ns
-        for buffer in (self.states, self.wrenches, self.references):
+        for buffer in (self.wrenches, self.references):
             for stamp in [stamp for stamp in buffer if stamp < oldest]:
                 del buffer[stamp]
 
