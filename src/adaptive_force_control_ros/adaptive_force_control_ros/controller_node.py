@@ -30,8 +30,8 @@ from . import interface
 from .node_runtime import StoppableNode, run_node
 from .ros_parameters import declare_and_validate
 
-#: inputs older than the newest computed sample by more than this many samples are dropped
-STALE_SAMPLES = 400
+#: wrenches and references kept at most while no state uses them (2 s at 200 Hz)
+BUFFER_LIMIT = 400
 
 
 def signal_names(joints: list[str], constraints: list[str], motions: list[str]) -> list[str]:
@@ -101,13 +101,17 @@ class ControllerNode(StoppableNode):
         self.create_subscription(interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, qos)
         self.create_subscription(interface.WrenchStamped, interface.WRENCH_TOPIC, self.on_wrench, qos)
         self.create_subscription(interface.JointTrajectory, interface.REFERENCE_TOPIC, self.on_reference, qos)
-        self.states: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # Only the newest joint state is ever computed: in lockstep there is never more than one
+        # pending, and in real time a command for an older state would come too late (a burst
+        # of stale commands, at start-up for instance, destabilises the loop like a delay).
+        self.state: tuple[int, np.ndarray, np.ndarray] | None = None
+        # wrenches and references by stamp, in arrival (= stamp) order
         self.wrenches: dict[int, interface.WrenchStamped] = {}
         self.references: dict[int, interface.Reference] = {}
         self.last_computed = -1
         self.outputs_ready = False
-        # wall-clock timer: retries the buffered samples once the outputs have their subscribers
-        self.create_timer(0.02, self.compute_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # wall-clock timer: retries the pending sample once the outputs have their subscribers
+        self.create_timer(0.02, self.compute, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"joints {self.joints}; friction {params['friction_compensation']}; adaptation "
             f"{'on' if params['adaptation'] else 'off'}; "
@@ -116,11 +120,14 @@ class ControllerNode(StoppableNode):
 
     def on_joint_state(self, msg: interface.JointState) -> None:
         try:
-            self.states[interface.from_stamp(msg.header.stamp)] = interface.joint_state_by_name(msg, self.joints)
+            q, qd = interface.joint_state_by_name(msg, self.joints)
         except KeyError as error:
             self.request_exit(1, f"{interface.JOINT_STATES_TOPIC}: {error}")
             return
-        self.compute(interface.from_stamp(msg.header.stamp))
+        ns = interface.from_stamp(msg.header.stamp)
+        if ns > self.last_computed and (self.state is None or ns > self.state[0]):
+            self.state = (ns, q, qd)
+        self.compute()
 
     def on_wrench(self, msg: interface.WrenchStamped) -> None:
         frame = msg.header.frame_id
@@ -132,8 +139,7 @@ class ControllerNode(StoppableNode):
                 "(set sensor.frame_id / task.frame_id)",
             )
             return
-        self.wrenches[interface.from_stamp(msg.header.stamp)] = msg
-        self.compute(interface.from_stamp(msg.header.stamp))
+        self.store(self.wrenches, interface.from_stamp(msg.header.stamp), msg)
 
     def on_reference(self, msg: interface.JointTrajectory) -> None:
         try:
@@ -141,8 +147,14 @@ class ControllerNode(StoppableNode):
         except KeyError as error:
             self.request_exit(1, f"{interface.REFERENCE_TOPIC}: {error}")
             return
-        self.references[interface.from_stamp(msg.header.stamp)] = reference
-        self.compute(interface.from_stamp(msg.header.stamp))
+        self.store(self.references, interface.from_stamp(msg.header.stamp), reference)
+
+    def store(self, buffer: dict, ns: int, value: object) -> None:
+        """Keep an input until a state uses it (bounded: the oldest go first)."""
+        buffer[ns] = value
+        while len(buffer) > BUFFER_LIMIT:
+            del buffer[next(iter(buffer))]
+        self.compute()
 
     def contact_force(self, wrench: interface.WrenchStamped, q: np.ndarray) -> np.ndarray:
         reading = interface.wrench_force(wrench)
@@ -161,30 +173,21 @@ class ControllerNode(StoppableNode):
             )
         return self.outputs_ready
 
-    def compute_ready(self) -> None:
-        if self.states:
-            self.compute(max(self.states))
+    def matched_inputs(self, ns: int) -> tuple[interface.WrenchStamped, interface.Reference] | None:
+        """The wrench and reference of the same stamp as the joint state ``ns``, if they are here."""
+        if ns in self.wrenches and ns in self.references:
+            return self.wrenches[ns], self.references[ns]
+        return None
 
-    def compute(self, ns: int) -> None:
-        """Run the law for sample ``ns`` once its state, wrench and reference are all here.
-
-        Only the newest joint state is computed: in lockstep there is never more than one
-        pending, and in real time a command for an older state would come too late (a burst of
-        stale commands, at start-up for instance, destabilises the loop like a delay would).
-        """
-        if ns not in self.states or ns != max(self.states):
+    def compute(self) -> None:
+        """Run the law for the newest joint state once its wrench and reference are here."""
+        if self.state is None or self.exit_request is not None:
             return
-        if ns not in self.wrenches or ns not in self.references:
+        ns, q, qd = self.state
+        matched = self.matched_inputs(ns)
+        if matched is None or not self.subscribers_ready():
             return
-        if not self.subscribers_ready():
-            return
-        if ns <= self.last_computed:
-            self.request_exit(
-                1, f"inputs for t = {ns * 1e-9:.4f} s arrived after t = {self.last_computed * 1e-9:.4f} s"
-            )
-            return
-        q, qd = self.states.pop(ns)
-        wrench, reference = self.wrenches.pop(ns), self.references.pop(ns)
+        wrench, reference = matched
         force = self.contact_force(wrench, q)
         try:
             output = self.controller.step(Measurement(q, qd, force), reference)
@@ -203,13 +206,11 @@ class ControllerNode(StoppableNode):
                 ns, self.signal_names, signal_values(signals, reference, force, output.torque)
             )
         )
+        self.state = None
         self.last_computed = ns
-        for stamp in [stamp for stamp in self.states if stamp < ns]:
-            del self.states[stamp]
-        oldest = ns - STALE_SAMPLES * self.period_ns
-        for buffer in (self.wrenches, self.references):
-            for stamp in [stamp for stamp in buffer if stamp < oldest]:
-                del buffer[stamp]
+        for buffer in (self.wrenches, self.references):  # inputs no newer state can use
+            while buffer and next(iter(buffer)) <= ns:
+                del buffer[next(iter(buffer))]
 
 
 def main(argv: list[str] | None = None) -> int:
