@@ -144,6 +144,20 @@ fail_node() {
   exit 1
 }
 
+# Sets exited and exit_code to the first started node that is no longer running, if any.
+first_exited() {
+  local node
+  for node in "${order[@]}"; do
+    if [ -n "${pids[$node]:-}" ] && ! kill -0 "${pids[$node]}" 2>/dev/null; then
+      exited="$node"
+      wait "${pids[$node]}" && exit_code=0 || exit_code=$?
+      unset "pids[$node]"
+      return 0
+    fi
+  done
+  return 1
+}
+
 on_interrupt() {
   echo
   echo "interrupted: stopping the nodes ..." >&2
@@ -163,12 +177,7 @@ start_node trajectory trajectory "${params[@]}" -p use_sim_time:=true -p require
 wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)
 deadline=$((SECONDS + ${startup_timeout%.*}))
 while true; do
-  for node in "${order[@]}"; do
-    if ! kill -0 "${pids[$node]}" 2>/dev/null; then
-      wait "${pids[$node]}" && code=0 || code=$?
-      fail_node "$node" "$code"
-    fi
-  done
+  if first_exited; then fail_node "$exited" "$exit_code"; fi
   missing=()
   for topic in "${wanted[@]}"; do
     grep -q "recording $topic " "$out/logs/recorder.log" 2>/dev/null || missing+=("$topic")
@@ -194,16 +203,9 @@ while [ -z "$plant_code" ]; do
     echo "  $line"
     shown="$line"
   fi
-  for node in "${order[@]}"; do
-    if ! kill -0 "${pids[$node]}" 2>/dev/null; then
-      wait "${pids[$node]}" && code=0 || code=$?
-      if [ "$node" = plant_sim ]; then
-        plant_code=$code
-        unset "pids[plant_sim]"
-      else
-        fail_node "$node" "$code"
-      fi
-    fi
+  while first_exited; do
+    [ "$exited" = plant_sim ] || fail_node "$exited" "$exit_code"
+    plant_code=$exit_code
   done
 done
 case "$plant_code" in

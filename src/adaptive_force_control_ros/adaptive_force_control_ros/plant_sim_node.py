@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rclpy.qos import QoSProfile
 from std_msgs.msg import Float64MultiArray
 
 from adaptive_force_control.plant import PlantFaultError
@@ -52,7 +51,7 @@ class PlantSimNode(StoppableNode):
         self.period_ns = interface.sample_period_ns(params["sample_time"])
         self.stop_sample = round(params["stop_time"] / params["sample_time"]) if params["stop_time"] > 0 else None
         self.lockstep = params["mode"] == "lockstep"
-        qos: QoSProfile = interface.LOOP_QOS
+        qos = interface.LOOP_QOS
         self.clock_pub = self.create_publisher(interface.Clock, interface.CLOCK_TOPIC, qos)
         self.state_pub = self.create_publisher(interface.JointState, interface.JOINT_STATES_TOPIC, qos)
         self.wrench_pub = self.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
@@ -65,7 +64,7 @@ class PlantSimNode(StoppableNode):
         self.published_wall: list[float] = []
         self.latencies: list[float] = []
         self.answered = -1
-        self.last_command_wall = time.monotonic()
+        self.waiting_since = time.monotonic()  # wall time the current sample was published
         self.ready_timer = self.create_timer(0.02, self.wait_for_graph)
         self.get_logger().info(
             f"{params['mode']} mode, T = {params['sample_time']} s, waiting for "
@@ -105,7 +104,6 @@ class PlantSimNode(StoppableNode):
             self.request_exit(1, f"command has {len(msg.data)} torques, expected {len(self.joints)} ({self.joints})")
             return
         now = time.monotonic()
-        self.last_command_wall = now
         if self.answered < self.sample and self.published_wall:
             self.latencies.append(now - self.published_wall[-1])
             self.answered = self.sample
@@ -130,7 +128,7 @@ class PlantSimNode(StoppableNode):
         self.publish_sample()
 
     def publish_sample(self) -> None:
-        """Sample k: clock, joint state and the wrench under the torque still held."""
+        """Sample k: joint state and the wrench under the torque still held, then /clock."""
         ns = self.sample * self.period_ns
         measured = self.plant.measure()
         reading = sensor_reading(
@@ -146,7 +144,7 @@ class PlantSimNode(StoppableNode):
         self.wrench_pub.publish(interface.wrench_message(ns, self.params["sensor.frame_id"], reading))
         self.clock_pub.publish(interface.clock_message(ns))
         self.awaiting_command = True
-        self.last_command_wall = time.monotonic()
+        self.waiting_since = time.monotonic()
         t = ns * 1e-9
         if t - self.last_progress >= self.params["progress_period"] - 1e-9:
             self.last_progress = t
@@ -160,7 +158,7 @@ class PlantSimNode(StoppableNode):
         own time-source readers make the subscriber count ambiguous) learns the time from
         the repetition instead of waiting forever for a clock that would never come.
         """
-        waited = time.monotonic() - self.last_command_wall
+        waited = time.monotonic() - self.waiting_since
         if not self.awaiting_command or waited < CLOCK_REPEAT_PERIOD:
             return
         self.clock_pub.publish(interface.clock_message(self.sample * self.period_ns))
