@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
 from adaptive_force_control.plant import PlantFaultError
@@ -79,6 +80,14 @@ class PlantSimNode(StoppableNode):
             for pub in (self.clock_pub, self.state_pub, self.wrench_pub)
             if pub.get_subscription_count() < need
         ]
+        # rclpy's own /clock readers (use_sim_time) are best effort: only reliable ones are the
+        # nodes that follow the clock sample by sample (the trajectory, the recorder)
+        followers = sum(
+            info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+            for info in self.get_subscriptions_info_by_topic(interface.CLOCK_TOPIC)
+        )
+        if followers < need:
+            missing.append(f"{interface.CLOCK_TOPIC} has {followers}/{need} reliable subscribers")
         if self.count_publishers(interface.COMMAND_TOPIC) < 1:
             missing.append(f"{interface.COMMAND_TOPIC} has no publisher")
         return missing
