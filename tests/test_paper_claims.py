@@ -54,7 +54,7 @@ def test_every_claim_is_covered(claims):
 
 
 def test_instability_onset_is_later_than_the_paper_reports(paper_runs, claims):
-    """Our G_f = 1 run loses contact at ~1.4 s, not ~0.8 s (README: 'Deviations')."""
+    """Our G_f = 1 run loses contact at ~1.4 s, not ~0.8 s (docs/reproduction.md: 'Deviation: the G_f = 1 onset')."""
     onset = paper_runs["gf_1"].metrics["divergence_time"]
     assert not claims["instability_onset"].reproduced
     assert 1.2 < onset < 1.6

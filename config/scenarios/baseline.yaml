@@ -3,7 +3,7 @@
 # Every parameter not given here takes its default, which is the paper's baseline
 # (Section 4): SCARA of (40), semicircle R = 0.2 m with mu = 0.2, r_pd and f_nd of the
 # paper, K_f = 0.02, G_f = 0, D = 50, K_p = 5000, K_s = diag(500, 500),
-# Gamma_beta = diag(150, 150, 150), Gamma_mu = 5, T = 5 ms. See README "Configuration".
+# Gamma_beta = diag(150, 150, 150), Gamma_mu = 5, T = 5 ms. See docs/configuration.md.
 /**:
   ros__parameters:
     sample_time: 0.005
