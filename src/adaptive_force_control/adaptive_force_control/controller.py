@@ -1,10 +1,15 @@
 """The adaptive motion and force controller: control law (22), adaptation (23)-(24).
 
-Digital implementation, one update per sample of length T:
+Digital implementation, one update per computed sample, over the measured interval
+T_k = t_{k+1} - t_k between computed samples (the nominal sample time T when the caller
+gives none, as in-process and in lockstep):
   - the force integral in s_f = K_f int e_f of (18) is the integral of the held samples,
-    I_{k+1} = I_k + T e_f(k), I_0 = 0, so s_f(0) = 0;
-  - the torque at sample k uses the estimates of sample k; then (23)-(24) are integrated
-    with forward Euler, beta_hat_{k+1} = beta_hat_k - T Gamma_beta Y_beta^T s_k.
+    I_{k+1} = I_k + T_k e_f(k), I_0 = 0, so s_f(0) = 0;
+  - the torque at sample k uses the estimates of sample k; (23)-(24) are integrated with
+    forward Euler, beta_hat_{k+1} = beta_hat_k - T_k Gamma_beta Y_beta^T s_k.
+Since T_k is known only when sample k + 1 arrives, the rates of sample k are kept and
+integrated at the start of step k + 1: with T_k = T the numbers are those of an update at
+the end of step k. A missed sample therefore integrates over 2 T instead of dropping T.
 K_f never has to be inverted: the only K_f^-1 in the law sits in the known block of
 H z_v and multiplies K_f lambda_d, giving (I + G_f) lambda_d. K_f = 0 therefore is the
 limit law (38)-(39) (with the friction term B_hat lambda kept when friction is compensated).
@@ -152,9 +157,17 @@ class AdaptiveForceMotionController:
         self.friction_estimate = np.asarray(friction_estimate, dtype=float).copy()
         self.force_error_integral = np.zeros(self.m)
         self._last_slip = np.zeros(surface.motion_count)
+        #: rates of the last computed sample, integrated over the interval to the next one
+        self._pending_rates: tuple[np.ndarray, np.ndarray | None, np.ndarray | None] | None = None
 
-    def step(self, measurement: Measurement, reference: Reference) -> ControlOutput:
-        """Torque for this sample from the measurement and reference of this sample."""
+    def step(self, measurement: Measurement, reference: Reference, interval: float | None = None) -> ControlOutput:
+        """Torque for this sample from the measurement and reference of this sample.
+
+        ``interval``: time since the previous computed sample (s), over which that sample's
+        force error and adaptation rates are integrated first; None means the nominal T.
+        """
+        if self._pending_rates is not None:
+            self._integrate(self.sample_time if interval is None else interval)
         g = self.gains
         m = self.m
         kin = task_kinematics(
@@ -227,21 +240,29 @@ class AdaptiveForceMotionController:
             task_torque=task_torque,
             q_sigma_min=q_sigma_min,
         )
-        self._update(force_error, y_beta, y_mu, s)
+        self._pending_rates = self._rates(force_error, y_beta, y_mu, s)
         return ControlOutput(torque, signals)
 
-    def _update(self, force_error: np.ndarray, y_beta: np.ndarray, y_mu: np.ndarray | None, s: np.ndarray) -> None:
-        """Integrate (18)'s force integral and the adaptation laws (23)-(24) over one sample."""
-        T = self.sample_time
-        self.force_error_integral = self.force_error_integral + T * force_error
+    def _rates(
+        self, force_error: np.ndarray, y_beta: np.ndarray, y_mu: np.ndarray | None, s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """d/dt of int e_f (18), of beta_hat (23) and of mu_hat (24) at this sample (None: not adapted)."""
         if not self.adaptation:
-            return
-        beta_rate = -self.gains.parameter_adaptation_gain * (y_beta.T @ s)  # (23)
-        self.parameter_estimate = self.parameter_estimate + T * np.where(self.estimated_parameters, beta_rate, 0.0)
-        if self.friction_compensation is FrictionCompensation.ESTIMATED:
-            self.friction_estimate = self.friction_estimate - T * self.gains.friction_adaptation_gain * (
-                y_mu.T @ s
-            )  # (24)
+            return force_error, None, None
+        beta_rate = np.where(self.estimated_parameters, -self.gains.parameter_adaptation_gain * (y_beta.T @ s), 0.0)
+        if self.friction_compensation is not FrictionCompensation.ESTIMATED:
+            return force_error, beta_rate, None
+        return force_error, beta_rate, -self.gains.friction_adaptation_gain * (y_mu.T @ s)
+
+    def _integrate(self, interval: float) -> None:
+        """Forward Euler of the last sample's rates over ``interval``: (18)'s integral, (23), (24)."""
+        force_error, beta_rate, mu_rate = self._pending_rates
+        self._pending_rates = None
+        self.force_error_integral = self.force_error_integral + interval * force_error
+        if beta_rate is not None:
+            self.parameter_estimate = self.parameter_estimate + interval * beta_rate
+        if mu_rate is not None:
+            self.friction_estimate = self.friction_estimate + interval * mu_rate
 
     def _slip(self, motion_velocity: np.ndarray) -> np.ndarray:
         slip = slip_direction(motion_velocity, self.slip_deadband)
