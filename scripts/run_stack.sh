@@ -5,8 +5,8 @@ set -euo pipefail
 
 usage() {
   cat <<'USAGE'
-usage: ./run.sh [--scenario FILE] [--duration S] [--realtime] [--out DIR] [--no-figures]
-                [--startup-timeout S]
+usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S]]
+                [--out DIR] [--no-figures] [--startup-timeout S]
        ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
 
 Runs the scenario through the ROS 2 graph: recorder, adaptive_controller, trajectory and
@@ -19,6 +19,10 @@ and DIR/logs/<node>.log.
   --duration S         simulated time in s (default: the scenario's experiment.duration)
   --realtime           the simulator follows the wall clock and holds the last command;
                        default is lockstep (one sample per command, faster than real time)
+  --free-running       the simulator behaves like a real robot's driver (rehearsal for a
+                       real robot): no /clock, system-clock stamps, joint states at 200 Hz
+                       and the wrench at 500 Hz on their own schedules; every node on wall time
+  --jitter S           with --free-running: each sensor sample's instant varies by up to +-S s
   --out DIR            output folder (default out/ros_<scenario>)
   --no-figures         skip the PNG figures
   --startup-timeout S  wall seconds the graph may take to come up (default 60)
@@ -31,11 +35,14 @@ mode=lockstep
 out=""
 figures=true
 startup_timeout=60
+jitter=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="${2:?--scenario needs a file}"; shift 2 ;;
     --duration) duration="${2:?--duration needs seconds}"; shift 2 ;;
     --realtime) mode=realtime; shift ;;
+    --free-running) mode=free_running; shift ;;
+    --jitter) jitter="${2:?--jitter needs seconds}"; shift 2 ;;
     --out) out="${2:?--out needs a folder}"; shift 2 ;;
     --no-figures) figures=false; shift ;;
     --startup-timeout) startup_timeout="${2:?--startup-timeout needs seconds}"; shift 2 ;;
@@ -46,6 +53,11 @@ done
 [ -f "$scenario" ] || { echo "error: scenario file $scenario not found" >&2; exit 2; }
 [[ "$startup_timeout" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --startup-timeout needs seconds" >&2; exit 2; }
 [[ "$startup_timeout" == *.* ]] || startup_timeout="$startup_timeout.0"  # a ROS 2 double
+if [ -n "$jitter" ]; then
+  [ "$mode" = free_running ] || { echo "error: --jitter needs --free-running" >&2; exit 2; }
+  [[ "$jitter" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --jitter needs seconds, got $jitter" >&2; exit 2; }
+  [[ "$jitter" == *.* ]] || jitter="$jitter.0"
+fi
 scenario="$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")"
 name="$(basename "$scenario" .yaml)"
 out="${out:-out/ros_$name}"
@@ -168,10 +180,13 @@ trap on_interrupt INT TERM
 
 params=(--ros-args --params-file "$scenario")
 echo "starting the nodes ($mode mode, ${planned} s simulated; logs in $out/logs)"
-start_node recorder recorder --ros-args -p "output:=$out/run.mcap" -p use_sim_time:=true
-start_node adaptive_controller adaptive_controller "${params[@]}" -p use_sim_time:=true \
+# Simulated time where the simulator publishes /clock; a free-running "driver" publishes none.
+sim_time=true
+[ "$mode" = free_running ] && sim_time=false
+start_node recorder recorder --ros-args -p "output:=$out/run.mcap" -p "use_sim_time:=$sim_time"
+start_node adaptive_controller adaptive_controller "${params[@]}" -p "use_sim_time:=$sim_time" \
   -p required_command_subscribers:=2 -p required_monitor_subscribers:=1
-start_node trajectory trajectory "${params[@]}" -p use_sim_time:=true -p required_subscribers:=2
+start_node trajectory trajectory "${params[@]}" -p required_subscribers:=2
 
 # The graph is ready for the plant once the recorder records every topic published so far.
 wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)
@@ -190,8 +205,13 @@ while true; do
   fi
   sleep 0.1
 done
-start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$planned" \
-  -p required_subscribers:=2 -p "startup_timeout:=$startup_timeout" -p "stats_output:=$out/plant_stats.json"
+# joint states: controller, trajectory (the motion starts at the first one), recorder; wrench:
+# controller, recorder; /clock: the recorder (a free-running driver publishes none)
+driver=()
+[ -n "$jitter" ] && driver=(-p "driver.jitter:=$jitter")
+start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$planned" "${driver[@]}" \
+  -p required_state_subscribers:=3 -p required_wrench_subscribers:=2 -p required_clock_subscribers:=1 \
+  -p "startup_timeout:=$startup_timeout" -p "stats_output:=$out/plant_stats.json"
 
 # Progress in simulated time until the plant finishes; any node dying first is an error.
 shown=""

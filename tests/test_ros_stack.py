@@ -41,7 +41,6 @@ LOOP_TOPICS = {
     "/effort_controller/commands": SAMPLES,
     "/adaptive_controller/estimates": SAMPLES,
     "/adaptive_controller/signals": SAMPLES,
-    "/reference": SAMPLES + 1,  # published one sample ahead
 }
 
 
@@ -126,6 +125,7 @@ def test_bag_holds_every_message_and_independent_readers_decode_it(lockstep_run)
     bag = out / "run.mcap"
     counts: dict[str, int] = {}
     clock_stamps = []
+    knots: set[int] = set()
     with AnyReader([bag]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         for connection, _, raw in reader.messages():
@@ -135,11 +135,18 @@ def test_bag_holds_every_message_and_independent_readers_decode_it(lockstep_run)
                 assert message.header.frame_id == "tool0"
             if connection.topic == "/clock":
                 clock_stamps.append((message.clock.sec, message.clock.nanosec))
+            if connection.topic == "/reference":  # the motion starts at the first state's stamp, 0
+                assert (message.header.stamp.sec, message.header.stamp.nanosec) == (0, 0)
+                knots.update(p.time_from_start.sec * 10**9 + p.time_from_start.nanosec for p in message.points)
     assert types["/joint_states"] == "sensor_msgs/msg/JointState"
     assert types["/ft_sensor/wrench"] == "geometry_msgs/msg/WrenchStamped"
     assert types["/reference"] == "trajectory_msgs/msg/JointTrajectory"
     for topic, expected in LOOP_TOPICS.items():
         assert counts.get(topic) == expected, f"{topic}: {counts.get(topic)} messages, expected {expected}"
+    # the horizons cover every sample, a point per sample; one message every half horizon (0.5 s)
+    assert set(range(0, SAMPLES * 5_000_000, 5_000_000)) <= knots
+    assert 20 <= counts["/reference"] <= 22
+    assert counts["/diagnostics"] >= 1
     # lockstep repeats the current /clock while it waits for a command (at most every 0.1 s)
     assert len(set(clock_stamps)) == SAMPLES <= counts["/clock"]
     with bag.open("rb") as handle:

@@ -18,35 +18,41 @@ def _max(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
 
 
+def error_metrics(time: np.ndarray, motion_error: np.ndarray, force_error: np.ndarray) -> dict[str, float | None]:
+    """rms/max of |e_p| and |e_f| over the run and over t >= 2 s (force: without the sample at t = 0,
+    whose error is only the initial condition)."""
+    motion = np.linalg.norm(motion_error.reshape(len(time), -1), axis=1)
+    force = np.linalg.norm(force_error.reshape(len(time), -1), axis=1)
+    after = time >= LATE_WINDOW_START - 1e-9
+    force_samples = time > 0.0
+    return {
+        "rms_e_p": _rms(motion),
+        "max_e_p": _max(motion),
+        "rms_e_f": _rms(force[force_samples]),
+        "max_e_f": _max(force[force_samples]),
+        "rms_e_p_after_2s": _rms(motion[after]),
+        "max_e_p_after_2s": _max(motion[after]),
+        "rms_e_f_after_2s": _rms(force[after & force_samples]),
+        "max_e_f_after_2s": _max(force[after & force_samples]),
+    }
+
+
 def compute_metrics(
     series: dict[str, np.ndarray],
     divergence_threshold: float = 50.0,
     fault_time: float | None = None,
 ) -> dict[str, Any]:
-    """rms/max of e_p and e_f (SI units) over the run and over t >= 2 s, final estimates, divergence.
+    """error_metrics of the series, final estimates, divergence.
 
-    Force metrics leave out the sample at t = 0, whose error is only the initial
-    condition. A run counts as diverged at the first sample with |e_f| above the
-    threshold, or when the plant stopped it early (``fault_time``), whichever is first.
+    A run counts as diverged at the first sample with |e_f| above the threshold (t > 0), or
+    when the plant stopped it early (``fault_time``), whichever is first.
     """
     t = series["time"]
-    motion_error = np.linalg.norm(series["motion_error"].reshape(len(t), -1), axis=1)
+    metrics: dict[str, Any] = error_metrics(t, series["motion_error"], series["force_error"])
+    metrics["final_beta_hat"] = series["parameter_estimate"][-1].tolist()
+    metrics["final_mu_hat"] = series["friction_estimate"][-1].tolist()
     force_error = np.linalg.norm(series["force_error"].reshape(len(t), -1), axis=1)
-    after = t >= LATE_WINDOW_START - 1e-9
-    force_samples = t > 0.0
-    metrics: dict[str, Any] = {
-        "rms_e_p": _rms(motion_error),
-        "max_e_p": _max(motion_error),
-        "rms_e_f": _rms(force_error[force_samples]),
-        "max_e_f": _max(force_error[force_samples]),
-        "rms_e_p_after_2s": _rms(motion_error[after]),
-        "max_e_p_after_2s": _max(motion_error[after]),
-        "rms_e_f_after_2s": _rms(force_error[after & force_samples]),
-        "max_e_f_after_2s": _max(force_error[after & force_samples]),
-        "final_beta_hat": series["parameter_estimate"][-1].tolist(),
-        "final_mu_hat": series["friction_estimate"][-1].tolist(),
-    }
-    over = np.flatnonzero(force_samples & (force_error > divergence_threshold))
+    over = np.flatnonzero((t > 0.0) & (force_error > divergence_threshold))
     times = [float(t[over[0]])] if over.size else []
     if fault_time is not None:
         times.append(float(fault_time))

@@ -71,14 +71,38 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "min_jacobian_singular_value": Spec("float", 1e-3, minimum=0.0),
     # ROS node only (the in-process runner ignores these):
     "mode": Spec(
-        "str", "lockstep", choices=("lockstep", "realtime"), doc="ROS: sample on command or on the wall clock"
+        "str",
+        "lockstep",
+        choices=("lockstep", "realtime", "free_running"),
+        doc="ROS: sample on command, on the wall clock, or as a free-running robot driver (driver.*)",
     ),
     "stop_time": Spec("float", 0.0, minimum=0.0, doc="ROS: stop after this simulated time (s); 0 runs until stopped"),
-    "required_subscribers": Spec("int", 1, minimum=0, doc="ROS: subscribers each output needs before t = 0"),
+    "required_state_subscribers": Spec("int", 1, minimum=0, doc="ROS: /joint_states subscribers needed before t = 0"),
+    "required_wrench_subscribers": Spec("int", 1, minimum=0, doc="ROS: wrench subscribers needed before t = 0"),
+    "required_clock_subscribers": Spec(
+        "int", 0, minimum=0, doc="ROS lockstep, realtime: reliable /clock subscribers (a recorder) needed before t = 0"
+    ),
     "startup_timeout": Spec("float", 60.0, minimum=0.0, doc="ROS: wall seconds to wait for the graph"),
     "command_timeout": Spec("float", 10.0, minimum=0.0, doc="ROS lockstep: wall seconds to wait for a command"),
     "progress_period": Spec("float", 1.0, minimum=0.0, doc="ROS: simulated seconds between progress lines"),
     "stats_output": Spec("str", "", doc="ROS real-time mode: write latency and jitter figures to this JSON file"),
+    # ROS free_running mode only (a ros2_control-like driver; sample_time is then the controller's alone):
+    "driver.physics_rate": Spec("float", 1000.0, minimum=0.0, doc="free_running: simulated robot's loop rate (Hz)"),
+    "driver.joint_state_rate": Spec("float", 200.0, minimum=0.0, doc="free_running: /joint_states rate (Hz)"),
+    "driver.wrench_rate": Spec("float", 500.0, minimum=0.0, doc="free_running: wrench rate (Hz)"),
+    "driver.jitter": Spec(
+        "float", 0.0, minimum=0.0, doc="free_running: sampling instants offset by U[-jitter, +jitter] (s)"
+    ),
+    "driver.seed": Spec("int", 0, minimum=0, doc="free_running: seed of the sampling jitter"),
+    "driver.publish_clock": Spec(
+        "bool", False, doc="free_running: publish /clock and stamp in sim time; false: no /clock, system-time stamps"
+    ),
+    "driver.command_timeout": Spec(
+        "float", 0.1, minimum=0.0, doc="free_running: wall seconds without a command that count as command loss"
+    ),
+    "driver.on_command_loss": Spec(
+        "str", "hold", choices=("hold", "zero"), doc="free_running: on command loss hold the last torque or apply zero"
+    ),
 }
 
 CONTROLLER_SCHEMA: dict[str, Spec] = {
@@ -101,6 +125,19 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     # ROS node only (the in-process runner ignores these):
     "required_command_subscribers": Spec("int", 1, minimum=0, doc="ROS: command subscribers needed before t = 0"),
     "required_monitor_subscribers": Spec("int", 0, minimum=0, doc="ROS: ~/estimates, ~/signals subscribers needed"),
+    "wrench_skew": Spec(
+        "float",
+        0.004,
+        minimum=0.0,
+        doc="ROS: largest |joint-state stamp - wrench stamp| (s) that pairs them; below T, lockstep pairs equal stamps",
+    ),
+    "max_sample_interval": Spec(
+        "float",
+        0.02,
+        minimum=1e-9,
+        doc="ROS: (18), (23)-(24) integrate over the measured interval between computed samples, at most this (s)",
+    ),
+    "diagnostics_period": Spec("float", 0.25, minimum=0.01, doc="ROS: wall seconds between /diagnostics reports"),
 }
 
 EXPERIMENT_SCHEMA: dict[str, Spec] = {
@@ -112,8 +149,9 @@ EXPERIMENT_SCHEMA: dict[str, Spec] = {
 def trajectory_schema(shared: dict[str, Any]) -> dict[str, Spec]:
     """Harmonic coefficients per task coordinate; defaults are the paper's r_pd and f_nd."""
     schema: dict[str, Spec] = {
-        "preview_samples": Spec("int", 1, minimum=0, doc="ROS: publish the reference this many samples ahead"),
-        "required_subscribers": Spec("int", 1, minimum=0, doc="ROS: /reference subscribers needed before t = 0"),
+        "horizon": Spec("float", 1.0, minimum=1e-9, doc="ROS: each /reference message spans this long (s)"),
+        "point_stride": Spec("int", 1, minimum=1, doc="ROS: sample times between two points of /reference"),
+        "required_subscribers": Spec("int", 1, minimum=0, doc="ROS: /reference subscribers needed before publishing"),
     }
     paper = {
         "motion": (_PAPER_MOTION, [_PAPER_MOTION], [0.5 * math.pi]),
@@ -252,6 +290,22 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 "initial_normal_force": m,
             },
         )
+        # the free-running driver's rates and jitter (checked in every mode: they are values of the file)
+        rates = ("driver.physics_rate", "driver.joint_state_rate", "driver.wrench_rate")
+        for name in rates:
+            if params[name] <= 0.0:
+                raise ConfigError(f"{node}.{name}: must be positive (Hz), got {params[name]!r}")
+        for name in rates[1:]:
+            if params[name] > params["driver.physics_rate"]:
+                raise ConfigError(
+                    f"{node}.{name}: {params[name]!r} Hz is above driver.physics_rate "
+                    f"({params['driver.physics_rate']!r} Hz): a sensor cannot sample faster than the robot's loop"
+                )
+            if params["driver.jitter"] >= 0.5 / params[name]:
+                raise ConfigError(
+                    f"{node}.driver.jitter: {params['driver.jitter']!r} s must be below half of the {name} "
+                    f"period ({0.5 / params[name]:.6g} s), or samples could swap order"
+                )
     elif node == CONTROLLER_NODE:
         _check_lengths(
             node,

@@ -3,7 +3,10 @@
 Messages are decoded with mcap-ros2-support from the definitions stored in the file. The
 controller's ~/signals and ~/estimates (stamped, element-named vectors) and /joint_states
 are aligned by stamp into the same time series the in-process runner produces, and the
-same metrics and figures are computed from them.
+same metrics and figures are computed from them. Time is counted from the start of the
+motion (the /reference header stamp), so a bag stamped on a robot's or the system's clock
+reads like a simulated one. Where the bag holds the simulator's ~/ground_truth, the
+plant's true errors against the recorded reference are computed too (``true_*`` metrics).
 """
 
 from __future__ import annotations
@@ -16,8 +19,11 @@ from typing import Any
 import numpy as np
 from mcap_ros2.reader import read_ros2_messages
 
-from adaptive_force_control.metrics import compute_metrics
+from adaptive_force_control.metrics import compute_metrics, error_metrics
+from adaptive_force_control.reference_trajectory import NS, ReferenceBuffer
 from adaptive_force_control.results_io import write_json, write_series_csv
+
+from .reference_conversion import reference_from_message
 
 #: rcl_interfaces/msg/Log levels at or above which a plant log line explains an early end
 _ERROR_LEVEL = 40
@@ -53,6 +59,9 @@ class BagContents:
         self.signals: dict[int, list[float]] = {}
         self.estimates: dict[int, list[float]] = {}
         self.states: dict[int, tuple[list[str], list[float], list[float]]] = {}
+        self.references: list[Any] = []  # /reference messages in recorded order
+        self.ground_truth: dict[int, list[float]] = {}
+        self.ground_truth_names: list[str] = []
         self.signal_names: list[str] = []
         self.plant_errors: list[str] = []
         self.topic_counts: dict[str, int] = {}
@@ -68,6 +77,11 @@ class BagContents:
                 self.estimates[_stamp_ns(msg)] = list(msg.position)
             elif topic == "/joint_states":
                 self.states[_stamp_ns(msg)] = (list(msg.name), list(msg.position), list(msg.velocity))
+            elif topic == "/reference":
+                self.references.append(msg)
+            elif topic == f"/{plant.lstrip('/')}/ground_truth":
+                self.ground_truth_names = list(msg.name)
+                self.ground_truth[_stamp_ns(msg)] = list(msg.position)
             elif topic == "/rosout" and msg.name == plant.lstrip("/") and msg.level >= _ERROR_LEVEL:
                 self.plant_errors.append(msg.msg)
 
@@ -82,7 +96,7 @@ def series_from_bag(
     stamps = sorted(contents.signals)
     names = contents.signal_names
     values = np.array([contents.signals[s] for s in stamps])
-    series: dict[str, np.ndarray] = {"time": np.array(stamps) * 1e-9}
+    series: dict[str, np.ndarray] = {"time": (np.array(stamps) - motion_start_ns(contents)) / NS}
     joints = [name.removeprefix("torque.") for name in names if name.startswith("torque.")]
     for key, prefix in _SIGNAL_SERIES:
         series[key] = values[:, _columns(names, prefix)]
@@ -100,6 +114,40 @@ def series_from_bag(
     series["friction_estimate"] = estimates[:, -m:]
     series["q_sigma_min"] = values[:, names.index("q_sigma_min")]
     return series, contents
+
+
+def motion_start_ns(contents: BagContents) -> int:
+    """The stamp the motion started at: the first /reference header (else the first sample's stamp)."""
+    if contents.references:
+        stamp = contents.references[0].header.stamp
+        return stamp.sec * NS + stamp.nanosec
+    return min(contents.signals)
+
+
+def true_errors(contents: BagContents) -> dict[str, np.ndarray] | None:
+    """The plant's true e_p and e_f at each ~/ground_truth sample the recorded reference covers."""
+    names = contents.signal_names
+    constraints = [n.removeprefix("normal_force.") for n in names if n.startswith("normal_force.")]
+    motions = [n.removeprefix("motion.") for n in names if n.startswith("motion.")]
+    if not contents.ground_truth or not contents.references:
+        return None
+    references = ReferenceBuffer(keep=len(contents.references))
+    for msg in contents.references:
+        references.add(reference_from_message(msg, constraints, motions))
+    truth = contents.ground_truth_names
+    motion_columns = [truth.index(f"motion.{p}") for p in motions]
+    force_columns = [truth.index(f"normal_force.{c}") for c in constraints]
+    rows = {"time": [], "motion_error": [], "force_error": []}
+    start = motion_start_ns(contents)
+    for stamp in sorted(contents.ground_truth):
+        reference = references.sample(stamp)
+        if reference is None:
+            continue
+        values = np.array(contents.ground_truth[stamp])
+        rows["time"].append((stamp - start) / NS)
+        rows["motion_error"].append(values[motion_columns] - reference.motion)
+        rows["force_error"].append(values[force_columns] - reference.normal_force)
+    return {key: np.array(value) for key, value in rows.items()} if rows["time"] else None
 
 
 def analyse(
@@ -124,6 +172,11 @@ def analyse(
         termination="ended early" if ended_early else "completed",
         termination_message=" | ".join(contents.plant_errors),
     )
+    truth = true_errors(contents)
+    if truth is not None:
+        for key, value in error_metrics(truth["time"], truth["motion_error"], truth["force_error"]).items():
+            metrics[f"true_{key}"] = value
+        metrics["true_samples"] = len(truth["time"])
     write_json(metrics, out_dir / "metrics.json")
     write_series_csv(series, out_dir / "timeseries.csv")
     if figures:

@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from adaptive_force_control.trajectory import Reference
+from adaptive_force_control.reference_trajectory import SampledTrajectory
 
 CLOCK_TOPIC = "/clock"
 JOINT_STATES_TOPIC = "/joint_states"
@@ -90,40 +90,28 @@ def wrench_force(msg: WrenchStamped) -> np.ndarray:
 
 
 def reference_message(
-    ns: int, constraint_names: Sequence[str], motion_names: Sequence[str], reference: Reference
+    constraint_names: Sequence[str], motion_names: Sequence[str], trajectory: SampledTrajectory
 ) -> JointTrajectory:
-    """r_f entries carry lambda_d in effort; r_p entries carry r_pd, dr_pd, d2r_pd."""
-    m = len(constraint_names)
-    point = JointTrajectoryPoint()
-    point.positions = [0.0] * m + reference.motion.tolist()
-    point.velocities = [0.0] * m + reference.motion_velocity.tolist()
-    point.accelerations = [0.0] * m + reference.motion_acceleration.tolist()
-    point.effort = reference.normal_force.tolist() + [0.0] * len(motion_names)
+    """The trajectory as joint_trajectory_controller reads one: header stamp = start of the motion,
+    each point at ``time_from_start`` after it. r_f entries carry lambda_d in effort; r_p entries
+    carry r_pd, dr_pd, d2r_pd."""
+    m, p = len(constraint_names), len(motion_names)
     msg = JointTrajectory()
-    msg.header.stamp = to_stamp(ns)
+    msg.header.stamp = to_stamp(trajectory.start_ns)
     msg.joint_names = [*constraint_names, *motion_names]
-    msg.points = [point]
+    zeros_m, zeros_p = [0.0] * m, [0.0] * p
+    points = []
+    for i, t_ns in enumerate(trajectory.times_ns):
+        point = JointTrajectoryPoint()
+        point.positions = zeros_m + trajectory.motion[i].tolist()
+        point.velocities = zeros_m + trajectory.motion_velocity[i].tolist()
+        point.accelerations = zeros_m + trajectory.motion_acceleration[i].tolist()
+        point.effort = trajectory.normal_force[i].tolist() + zeros_p
+        offset = t_ns - trajectory.start_ns
+        point.time_from_start = Duration(sec=offset // 1_000_000_000, nanosec=offset % 1_000_000_000)
+        points.append(point)
+    msg.points = points
     return msg
-
-
-def reference_from_message(
-    msg: JointTrajectory, constraint_names: Sequence[str], motion_names: Sequence[str]
-) -> Reference:
-    """The reference of the message's first point, matched by task-coordinate name."""
-    index = {name: i for i, name in enumerate(msg.joint_names)}
-    missing = [name for name in [*constraint_names, *motion_names] if name not in index]
-    if missing or not msg.points:
-        raise KeyError(f"reference lacks coordinates {missing} or has no point (has {list(msg.joint_names)})")
-    point = msg.points[0]
-    motion = [index[name] for name in motion_names]
-    constraint = [index[name] for name in constraint_names]
-    return Reference(
-        from_stamp(msg.header.stamp) * 1e-9,
-        np.array([point.positions[i] for i in motion]),
-        np.array([point.velocities[i] for i in motion]),
-        np.array([point.accelerations[i] for i in motion]),
-        np.array([point.effort[i] for i in constraint]),
-    )
 
 
 def named_values_message(ns: int, names: Sequence[str], values: Sequence[float]) -> JointState:

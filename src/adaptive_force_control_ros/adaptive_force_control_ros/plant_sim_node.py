@@ -7,15 +7,27 @@ Publishes /clock, /joint_states (position, velocity, effort = applied torque) an
 Lockstep mode: sample k is published, then the simulator waits for the one command that
 answers it, holds it for one sample and publishes sample k + 1. Real-time mode: a wall
 timer advances one sample per period with the newest command received (zero-order hold).
+
+Free-running mode (FreeRunningDriver): the simulator behaves like a real robot's driver
+(ros2_control with joint_state_broadcaster and force_torque_sensor_broadcaster). Its
+physics runs at driver.physics_rate on the steady wall clock whether commands come or
+not; joint states and wrenches are sampled on their own (optionally jittered) schedules;
+stamps are system time, or sim time with /clock (driver.publish_clock); the newest
+command is applied, and on command loss held or replaced by zero. It also publishes the
+plant's ground truth on ~/ground_truth.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
+from array import array
 from pathlib import Path
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
@@ -29,6 +41,7 @@ from adaptive_force_control.scenario import (
     build_surface,
 )
 from adaptive_force_control.sensor_frames import sensor_reading
+from adaptive_force_control.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule, rate_period_ns
 from adaptive_force_control.task_space import SingularJacobianError
 
 from . import interface
@@ -39,6 +52,24 @@ from .ros_parameters import declare_and_validate
 PLANT_STOPPED = 3
 #: wall seconds without a command after which lockstep repeats the current /clock
 CLOCK_REPEAT_PERIOD = 0.1
+#: free-running: a backlog of physics steps longer than this (s) is skipped, not caught up
+MAX_CATCH_UP = 0.05
+#: free-running: wall seconds between two warnings about skipped physics steps
+SKIP_WARNING_PERIOD = 1.0
+#: free-running: the plant's true task coordinates, normal force and applied torque (relative name)
+GROUND_TRUTH_TOPIC = "~/ground_truth"
+
+
+def missing_sensor_subscribers(params: dict, state_pub: Publisher, wrench_pub: Publisher) -> list[str]:
+    """What the joint-state and wrench outputs still lack of their required subscribers."""
+    missing = []
+    for pub, need in (
+        (state_pub, params["required_state_subscribers"]),
+        (wrench_pub, params["required_wrench_subscribers"]),
+    ):
+        if pub.get_subscription_count() < need:
+            missing.append(f"{pub.topic_name} has {pub.get_subscription_count()}/{need} subscribers")
+    return missing
 
 
 class PlantSimNode(StoppableNode):
@@ -46,6 +77,10 @@ class PlantSimNode(StoppableNode):
         super().__init__(PLANT_NODE)
         params = declare_and_validate(self, PLANT_NODE, {**SHARED_SCHEMA, **PLANT_SCHEMA})
         self.params = params
+        self.driver: FreeRunningDriver | None = None
+        if params["mode"] == "free_running":
+            self.driver = FreeRunningDriver(self, params)
+            return
         self.model = build_model(params)
         self.plant = build_plant(params, self.model, build_surface(params))
         self.joints = params["joints"]
@@ -69,19 +104,17 @@ class PlantSimNode(StoppableNode):
         self.ready_timer = self.create_timer(0.02, self.wait_for_graph)
         self.get_logger().info(
             f"{params['mode']} mode, T = {params['sample_time']} s, waiting for "
-            f"{params['required_subscribers']} subscriber(s) on each output and a command publisher"
+            f"{params['required_state_subscribers']} / {params['required_wrench_subscribers']} / "
+            f"{params['required_clock_subscribers']} subscriber(s) on joint states / wrench / clock, "
+            "and a command publisher"
         )
 
     # -------------------------------------------------------------------------- start-up
     def missing_peers(self) -> list[str]:
-        need = self.params["required_subscribers"]
-        missing = [
-            f"{pub.topic_name} has {pub.get_subscription_count()}/{need} subscribers"
-            for pub in (self.clock_pub, self.state_pub, self.wrench_pub)
-            if pub.get_subscription_count() < need
-        ]
+        missing = missing_sensor_subscribers(self.params, self.state_pub, self.wrench_pub)
         # rclpy's own /clock readers (use_sim_time) are best effort: only reliable ones are the
-        # nodes that follow the clock sample by sample (the trajectory, the recorder)
+        # nodes that record or follow the clock sample by sample (the recorder)
+        need = self.params["required_clock_subscribers"]
         followers = sum(
             info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
             for info in self.get_subscriptions_info_by_topic(interface.CLOCK_TOPIC)
@@ -180,6 +213,9 @@ class PlantSimNode(StoppableNode):
 
     def close(self) -> None:
         """Write the real-time figures (latency, period jitter) where asked."""
+        if self.driver is not None:
+            self.driver.close()
+            return
         path = self.params["stats_output"]
         if not path or len(self.published_wall) < 3:
             return
@@ -198,6 +234,268 @@ class PlantSimNode(StoppableNode):
             "simulated_time_s": (len(self.published_wall) - 1) * self.period_ns * 1e-9,
         }
         Path(path).write_text(json.dumps(stats, indent=2) + "\n")
+
+
+class FreeRunningDriver:
+    """The simulator as a free-running robot driver, on the node it is given (mode free_running).
+
+    A steady-clock timer at the physics period advances the plant, one physics step at a
+    time with the newest command (or the command-loss action), to the wall time elapsed
+    since the start. At each step the sensors whose sampling tick has come publish, stamped
+    with that step's time: system time at the start plus physics time, or with
+    driver.publish_clock physics time from 0 (and /clock at each sampling step).
+    """
+
+    def __init__(self, node: StoppableNode, params: dict) -> None:
+        self.node = node
+        self.params = params
+        self.logger = node.get_logger()
+        self.model = build_model(params)
+        self.surface = build_surface(params)
+        rate = params["driver.physics_rate"]
+        self.tick_ns = rate_period_ns(rate)
+        # the plant's own sample is the physics step; the controller's sample_time plays no part here
+        self.plant = build_plant({**params, "sample_time": 1.0 / rate}, self.model, self.surface)
+        self.joints = params["joints"]
+        self.motion_names = params["task.motion_coordinates"]
+        self.constraint_count = len(params["task.constraint_coordinates"])
+        self.truth_names = [
+            *(f"motion.{name}" for name in self.motion_names),
+            *(f"normal_force.{name}" for name in params["task.constraint_coordinates"]),
+            *(f"torque.{joint}" for joint in self.joints),
+        ]
+        jitter_ns = round(params["driver.jitter"] * 1e9)
+        state_rng, wrench_rng = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(params["driver.seed"]).spawn(2)
+        )
+        self.state_schedule = SensorSchedule(
+            rate_period_ns(params["driver.joint_state_rate"]), self.tick_ns, jitter_ns, state_rng
+        )
+        self.wrench_schedule = SensorSchedule(
+            rate_period_ns(params["driver.wrench_rate"]), self.tick_ns, jitter_ns, wrench_rng
+        )
+        self.pacer = PhysicsPacer(self.tick_ns, max(1, math.ceil(MAX_CATCH_UP * 1e9 / self.tick_ns)))
+        self.watchdog = CommandWatchdog(
+            self.plant.torque, round(params["driver.command_timeout"] * 1e9), params["driver.on_command_loss"]
+        )
+        self.stop_tick = round(params["stop_time"] * 1e9 / self.tick_ns) if params["stop_time"] > 0 else None
+        qos = interface.LOOP_QOS
+        self.clock_pub = (
+            node.create_publisher(interface.Clock, interface.CLOCK_TOPIC, qos)
+            if params["driver.publish_clock"]
+            else None
+        )
+        self.state_pub = node.create_publisher(interface.JointState, interface.JOINT_STATES_TOPIC, qos)
+        self.wrench_pub = node.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
+        self.truth_pub = node.create_publisher(interface.JointState, GROUND_TRUTH_TOPIC, qos)
+        node.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.epoch_ns = 0
+        self.started_wall = time.monotonic_ns()
+        self.running = False
+        self.last_progress = -np.inf
+        self.counts = {"states": 0, "wrenches": 0, "commands": 0}
+        self.skipped_since_warning = 0
+        self.last_skip_warning = -np.inf
+        # figures for stats_output (kept only when it is asked for)
+        self.keep_stats = bool(params["stats_output"])
+        self.state_stamps = array("q")
+        self.state_walls = array("q")
+        self.command_walls = array("q")
+        self.tick_walls = array("q")  # steady time of each tick callback
+        self.tick_costs = array("q")  # its duration
+        self.tick_steps = array("q")  # physics steps it advanced
+        self.cpu_start = 0.0
+        self.cpu_end = 0.0
+        self.wall_end = 0
+        self.run_started_wall = 0
+        self.ready_timer = node.create_timer(0.02, self.wait_for_graph, clock=self.steady)
+        base = "sim time from 0 with /clock" if self.clock_pub else "system-time stamps, no /clock"
+        self.logger.info(
+            f"free_running mode: physics {rate} Hz, joint states {params['driver.joint_state_rate']} Hz, "
+            f"wrench {params['driver.wrench_rate']} Hz, jitter {params['driver.jitter']} s, {base}; "
+            f"on command loss ({params['driver.command_timeout']} s): {params['driver.on_command_loss']}; "
+            f"waiting for {params['required_state_subscribers']} / {params['required_wrench_subscribers']} "
+            "subscriber(s) on joint states / wrench"
+        )
+
+    # -------------------------------------------------------------------------- start-up
+    def missing_peers(self) -> list[str]:
+        """A real driver waits for no command publisher and no /clock reader: only the sensor outputs count."""
+        return missing_sensor_subscribers(self.params, self.state_pub, self.wrench_pub)
+
+    def wait_for_graph(self) -> None:
+        missing = self.missing_peers()
+        if missing:
+            if (time.monotonic_ns() - self.started_wall) * 1e-9 > self.params["startup_timeout"]:
+                self.node.request_exit(
+                    1, f"graph not ready after {self.params['startup_timeout']} s: {'; '.join(missing)}"
+                )
+            return
+        self.ready_timer.cancel()
+        self.logger.info("graph ready: starting at t = 0")
+        self.running = True
+        self.cpu_start = time.process_time()
+        self.epoch_ns = 0 if self.clock_pub else time.time_ns()
+        self.run_started_wall = time.monotonic_ns()
+        self.pacer.start(self.run_started_wall)
+        self.sample(0)
+        self.node.create_timer(self.tick_ns * 1e-9, self.on_tick, clock=self.steady)
+
+    # ----------------------------------------------------------------------- the loop
+    def on_command(self, msg: Float64MultiArray) -> None:
+        torque = np.array(msg.data, dtype=float)
+        if torque.shape != (len(self.joints),):
+            self.node.request_exit(
+                1, f"command has {len(msg.data)} torques, expected {len(self.joints)} ({self.joints})"
+            )
+            return
+        now = time.monotonic_ns()
+        self.counts["commands"] += 1
+        if self.keep_stats and self.running:
+            self.command_walls.append(now)
+        gap = self.watchdog.receive(torque, now)
+        if gap is not None:
+            self.logger.warning(f"commands resumed after {gap * 1e-9:.3f} s without one")
+
+    def on_tick(self) -> None:
+        if not self.running:
+            return
+        now = time.monotonic_ns()
+        torque, lost = self.watchdog.torque(now)
+        if lost:
+            action = (
+                "applying zero torque"
+                if self.watchdog.action == "zero"
+                else f"holding the last torque {np.round(torque, 6).tolist()}"
+            )
+            self.logger.warning(f"no command for {self.params['driver.command_timeout']} s: {action}")
+        steps, skipped = self.pacer.due(now)
+        if skipped:
+            self.note_skipped(skipped, now)
+        for _ in range(steps):
+            try:
+                self.plant.step(torque)
+            except (PlantFaultError, SingularJacobianError) as fault:
+                self.stop(PLANT_STOPPED, f"the simulated plant stopped the run: {fault}")
+                return
+            tick = self.plant.samples
+            self.sample(tick)
+            if self.stop_tick is not None and tick >= self.stop_tick:
+                self.stop(0, f"simulated {tick * self.tick_ns * 1e-9:.3f} s: done")
+                return
+        if self.keep_stats:
+            self.tick_walls.append(now)
+            self.tick_costs.append(time.monotonic_ns() - now)
+            self.tick_steps.append(steps)
+
+    def note_skipped(self, skipped: int, now: int) -> None:
+        self.skipped_since_warning += skipped
+        if (now - self.last_skip_warning) * 1e-9 >= SKIP_WARNING_PERIOD:
+            self.logger.warning(
+                f"fell behind the wall clock: skipped {self.skipped_since_warning} physics step(s) "
+                f"({self.skipped_since_warning * self.tick_ns * 1e-9:.3f} s; {self.pacer.skipped} in all), "
+                "simulated time slips"
+            )
+            self.last_skip_warning = now
+            self.skipped_since_warning = 0
+
+    def sample(self, tick: int) -> None:
+        """The sensors due at this physics tick publish what the plant measures there."""
+        state_due = self.state_schedule.due(tick)
+        wrench_due = self.wrench_schedule.due(tick)
+        if not (state_due or wrench_due):
+            return
+        sim_ns = tick * self.tick_ns
+        ns = self.epoch_ns + sim_ns
+        measured = self.plant.measure()
+        if self.clock_pub is not None:
+            self.clock_pub.publish(interface.clock_message(sim_ns))
+        if state_due:
+            wall = time.monotonic_ns()
+            self.state_pub.publish(
+                interface.joint_state_message(
+                    ns, self.joints, measured.position, measured.velocity, measured.applied_torque
+                )
+            )
+            x = self.model.forward_kinematics(measured.position)
+            motion = self.surface.task_coordinates(x)[self.constraint_count :]
+            self.truth_pub.publish(
+                interface.named_values_message(
+                    ns, self.truth_names, [*motion, *measured.normal_force, *measured.applied_torque]
+                )
+            )
+            self.counts["states"] += 1
+            if self.keep_stats:
+                self.state_stamps.append(ns)
+                self.state_walls.append(wall)
+        if wrench_due:
+            reading = sensor_reading(
+                self.model, measured.position, measured.contact_force, self.params["sensor.mounting_angle"]
+            )
+            self.wrench_pub.publish(interface.wrench_message(ns, self.params["sensor.frame_id"], reading))
+            self.counts["wrenches"] += 1
+        t = sim_ns * 1e-9
+        if t - self.last_progress >= self.params["progress_period"] - 1e-9:
+            self.last_progress = t
+            total = f" / {self.stop_tick * self.tick_ns * 1e-9:.2f}" if self.stop_tick else ""
+            self.logger.info(f"sim time {t:.2f}{total} s")
+
+    def stop(self, code: int, reason: str) -> None:
+        self.end_run()
+        self.node.request_exit(code, reason)
+
+    def end_run(self) -> None:
+        if self.running:
+            self.running = False
+            self.cpu_end = time.process_time()
+            self.wall_end = time.monotonic_ns()
+
+    # ---------------------------------------------------------------------- figures
+    def close(self) -> None:
+        """Write the driver's figures (counts, stamp intervals, state-to-command latency) where asked."""
+        self.end_run()
+        path = self.params["stats_output"]
+        if not path:
+            return
+        stats = {
+            "mode": "free_running",
+            "physics_rate_hz": self.params["driver.physics_rate"],
+            **self.counts,
+            "command_loss_events": self.watchdog.loss_events,
+            "physics_steps_skipped": self.pacer.skipped,
+            "simulated_time_s": self.plant.samples * self.tick_ns * 1e-9,
+            "wall_time_s": (self.wall_end - self.run_started_wall) * 1e-9 if self.wall_end else 0.0,
+            "cpu_time_s": self.cpu_end - self.cpu_start,
+        }
+        stats.update(_spread("state_stamp_interval", np.diff(np.array(self.state_stamps)) * 1e-9))
+        stats.update(_spread("tick_interval", np.diff(np.array(self.tick_walls)) * 1e-9))
+        stats.update(_spread("tick_duration", np.array(self.tick_costs) * 1e-9))
+        steps = np.array(self.tick_steps)
+        stats["steps_per_tick_max"] = int(steps.max()) if steps.size else None
+        stats["ticks_with_catch_up_fraction"] = float(np.mean(steps > 1)) if steps.size else None
+        states, commands = np.array(self.state_walls), np.array(self.command_walls)
+        following = np.searchsorted(commands, states, side="right")  # first command after each state
+        answered = following < commands.size
+        latencies = (commands[following[answered]] - states[answered]) * 1e-9
+        stats.update(_spread("state_to_command_latency", latencies, maximum=False))
+        fraction = None
+        if states.size > 1:
+            fraction = 0.0
+            if commands.size:
+                first = commands[np.minimum(following[:-1], commands.size - 1)]
+                fraction = float(np.mean(answered[:-1] & (first < states[1:])))
+        stats["states_answered_before_next_fraction"] = fraction
+        Path(path).write_text(json.dumps(stats, indent=2) + "\n")
+
+
+def _spread(name: str, values: np.ndarray, maximum: bool = True) -> dict[str, float | None]:
+    """Median, p99 (and max) of a series, None where it is empty."""
+    keys = ("median", "p99", "max") if maximum else ("median", "p99")
+    if not values.size:
+        return {f"{name}_{key}_s": None for key in keys}
+    figures = {"median": np.median(values), "p99": np.percentile(values, 99), "max": np.max(values)}
+    return {f"{name}_{key}_s": float(figures[key]) for key in keys}
 
 
 def main(argv: list[str] | None = None) -> int:

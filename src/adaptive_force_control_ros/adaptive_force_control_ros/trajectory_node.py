@@ -1,19 +1,27 @@
-"""Trajectory node: the desired motion r_pd and normal force lambda_d on /reference, on sim time.
+"""Trajectory node: the desired motion r_pd and normal force lambda_d on /reference, over a horizon.
 
-For every sample time t_k seen on /clock it publishes the reference of the samples up to
-t_k + preview_samples T (each once, stamped with its own sample time), so that the
-controller holds the reference of a sample before that sample's measurement arrives.
+The motion starts at the stamp of the first joint state the node receives, on the driver's
+own time base (sim time, wall time or a robot's clock: no /clock needed). Each message is
+a ``trajectory_msgs/JointTrajectory`` as joint_trajectory_controller reads one: header
+stamp = that start, points every ``point_stride`` sample times over ``horizon`` seconds
+from the newest state on. A new message goes out once the newest state is past the middle
+of the last one, so the controller always holds at least half a horizon ahead of it.
 """
 
 from __future__ import annotations
 
 from rclpy.clock import Clock, ClockType
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from adaptive_force_control.reference_trajectory import sample_on_grid
 from adaptive_force_control.scenario import SHARED_SCHEMA, TRAJECTORY_NODE, build_trajectory, trajectory_schema
 
 from . import interface
 from .node_runtime import StoppableNode, run_node
 from .ros_parameters import declare, declare_and_validate
+
+#: the node needs only the newest state's stamp
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class TrajectoryNode(StoppableNode):
@@ -25,28 +33,49 @@ class TrajectoryNode(StoppableNode):
         self.trajectory = build_trajectory(params)
         self.constraint_names = params["task.constraint_coordinates"]
         self.motion_names = params["task.motion_coordinates"]
-        self.period_ns = interface.sample_period_ns(params["sample_time"])
+        self.point_period_ns = interface.sample_period_ns(params["sample_time"]) * params["point_stride"]
+        self.points = max(2, round(params["horizon"] * 1e9 / self.point_period_ns) + 1)
         self.publisher = self.create_publisher(interface.JointTrajectory, interface.REFERENCE_TOPIC, interface.LOOP_QOS)
-        self.create_subscription(interface.Clock, interface.CLOCK_TOPIC, self.on_clock, interface.LOOP_QOS)
-        self.next_sample = 0
-        self.wanted_until = params["preview_samples"]  # t = 0 and its preview, before any clock
-        # wall-clock timer: on sim time it would wait for the very clock it is waiting to serve
+        self.create_subscription(interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, STATE_QOS)
+        self.start_ns: int | None = None
+        self.newest_ns: int | None = None
+        self.published_until: int | None = None  # last knot sent
+        self.waiting_logged = False
+        # wall-clock timer: publishes what is due once /reference has its subscribers
         self.create_timer(0.02, self.publish_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"waiting for the first {interface.JOINT_STATES_TOPIC} message: the motion starts at its stamp"
+        )
 
-    def on_clock(self, msg: interface.Clock) -> None:
-        sample = interface.from_stamp(msg.clock) // self.period_ns
-        self.wanted_until = max(self.wanted_until, sample + self.params["preview_samples"])
+    def on_joint_state(self, msg: interface.JointState) -> None:
+        stamp = interface.from_stamp(msg.header.stamp)
+        if self.start_ns is None:
+            self.start_ns = stamp
+            self.get_logger().info(f"motion starts at the first joint state's stamp, t = {stamp * 1e-9:.6f} s")
+        if self.newest_ns is None or stamp > self.newest_ns:
+            self.newest_ns = stamp
         self.publish_due()
 
     def publish_due(self) -> None:
-        """Publish every wanted sample once the reference has its subscribers (none is lost)."""
-        if self.publisher.get_subscription_count() < self.params["required_subscribers"]:
+        """A new horizon once the newest state is past the middle of the last one (none is lost:
+        it waits for the required subscribers)."""
+        if self.start_ns is None or self.newest_ns is None:
             return
-        while self.next_sample <= self.wanted_until:
-            ns = self.next_sample * self.period_ns
-            reference = self.trajectory.at(ns * 1e-9)
-            self.publisher.publish(interface.reference_message(ns, self.constraint_names, self.motion_names, reference))
-            self.next_sample += 1
+        if self.published_until is not None:
+            middle = self.published_until - (self.points - 1) // 2 * self.point_period_ns
+            if self.newest_ns < middle:
+                return
+        if self.publisher.get_subscription_count() < self.params["required_subscribers"]:
+            if not self.waiting_logged:
+                self.waiting_logged = True
+                self.get_logger().info(
+                    f"waiting for {self.params['required_subscribers']} subscriber(s) on {interface.REFERENCE_TOPIC}"
+                )
+            return
+        first = max(0, (self.newest_ns - self.start_ns) // self.point_period_ns)
+        chunk = sample_on_grid(self.trajectory.at, self.start_ns, self.point_period_ns, first, self.points)
+        self.publisher.publish(interface.reference_message(self.constraint_names, self.motion_names, chunk))
+        self.published_until = chunk.last_ns
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,50 @@
+"""/reference message -> the core's SampledTrajectory, without any ROS import.
+
+It reads the fields of a ``trajectory_msgs/JointTrajectory`` by name, so it takes the
+message as rclpy delivers it and as an MCAP reader decodes it from a bag alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from adaptive_force_control.reference_trajectory import NS, SampledTrajectory, TrajectoryError
+
+#: what each point carries, per task coordinate (r_p: r_pd and derivatives; r_f: lambda_d in effort)
+POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")
+
+
+def reference_from_message(
+    msg: Any, constraint_names: Sequence[str], motion_names: Sequence[str]
+) -> SampledTrajectory:
+    """The task trajectory of the message, matched by task-coordinate name; TrajectoryError if unusable."""
+    index = {name: i for i, name in enumerate(msg.joint_names)}
+    missing = [name for name in [*constraint_names, *motion_names] if name not in index]
+    if missing:
+        raise TrajectoryError(f"lacks the task coordinates {missing} (it has {list(msg.joint_names)})")
+    if not msg.points:
+        raise TrajectoryError("has no point")
+    width = len(msg.joint_names)
+    for i, point in enumerate(msg.points):
+        for name in POINT_FIELDS:
+            if len(getattr(point, name)) != width:
+                raise TrajectoryError(
+                    f"point {i} has {len(getattr(point, name))} {name}, expected {width} (one per name: "
+                    "r_p entries need positions, velocities and accelerations, r_f entries lambda_d in effort)"
+                )
+    motion = [index[name] for name in motion_names]
+    constraint = [index[name] for name in constraint_names]
+    start_ns = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+    times = tuple(start_ns + p.time_from_start.sec * NS + p.time_from_start.nanosec for p in msg.points)
+    columns = {name: np.array([getattr(p, name) for p in msg.points], dtype=float) for name in POINT_FIELDS}
+    return SampledTrajectory(
+        start_ns,
+        times,
+        columns["positions"][:, motion],
+        columns["velocities"][:, motion],
+        columns["accelerations"][:, motion],
+        columns["effort"][:, constraint],
+    )

@@ -1,0 +1,377 @@
+"""The plant simulator as a free-running robot driver (mode free_running).
+
+The simulator runs as its own process (isolated domain, localhost discovery); this test
+process is the other side of the robot interface: an rclpy node that reads /joint_states,
+/ft_sensor/wrench, /clock and the ground truth, and sends /effort_controller/commands.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from ros_processes import ROOT, isolated_env, start_module, stop
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.scenario import build_model, build_plant, build_surface, load_scenario, override_scenario
+from adaptive_force_control.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule
+from adaptive_force_control.task_space import task_kinematics
+
+BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
+MS = 1_000_000
+STATE_PERIOD = 0.005  # driver.joint_state_rate 200 Hz
+MATCH_TIMEOUT = 20.0
+QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+# ------------------------------------------------------------------ ROS-free timing pieces
+def test_schedule_without_jitter_is_the_nominal_grid():
+    schedule = SensorSchedule(5 * MS, 1 * MS)
+    assert [tick for tick in range(31) if schedule.due(tick)] == [0, 5, 10, 15, 20, 25, 30]
+    odd = SensorSchedule(round(1e9 / 300.0), 1 * MS)  # 3.33 ms on a 1 ms grid: the nearest ticks
+    assert [tick for tick in range(11) if odd.due(tick)] == [0, 3, 7, 10]
+
+
+def test_jittered_schedule_stays_within_the_jitter_and_in_order():
+    schedule = SensorSchedule(5 * MS, 1 * MS, 2 * MS, np.random.default_rng(3))
+    ticks = np.array([tick for tick in range(20_000) if schedule.due(tick)])
+    nominal = 5 * np.arange(ticks.size)
+    assert np.all(np.diff(ticks) >= 1)
+    assert np.all(np.abs(ticks - nominal) <= 2) and ticks[0] >= 0
+    assert set(ticks - nominal) == {-2, -1, 0, 1, 2}
+    again = SensorSchedule(5 * MS, 1 * MS, 2 * MS, np.random.default_rng(3))
+    assert [tick for tick in range(20_000) if again.due(tick)] == ticks.tolist()
+
+
+def test_pacer_catches_up_a_short_backlog_and_skips_a_long_one():
+    pacer = PhysicsPacer(1 * MS, max_backlog=50)
+    pacer.start(1_000 * MS)
+    assert pacer.due(1_000 * MS + MS // 2) == (0, 0)
+    assert pacer.due(1_003 * MS) == (3, 0)
+    assert pacer.due(1_040 * MS) == (37, 0)  # 37 behind: caught up
+    assert pacer.due(1_140 * MS + 1) == (1, 99)  # 100 behind: all but one skipped
+    assert (pacer.tick, pacer.skipped) == (41, 99)
+    assert pacer.due(1_142 * MS) == (2, 0)
+
+
+def test_watchdog_holds_or_zeroes_after_the_timeout():
+    initial = np.array([0.5, -0.5])
+    for action, lost_torque in (("hold", [1.0, 2.0]), ("zero", [0.0, 0.0])):
+        watchdog = CommandWatchdog(initial, 100 * MS, action)
+        assert watchdog.torque(0)[0].tolist() == initial.tolist()
+        assert watchdog.receive(np.array([1.0, 2.0]), 10 * MS) is None
+        torque, lost = watchdog.torque(110 * MS)
+        assert not lost and torque.tolist() == [1.0, 2.0]
+        torque, lost = watchdog.torque(111 * MS)
+        assert lost and torque.tolist() == lost_torque
+        assert watchdog.torque(200 * MS)[1] is False  # reported once
+        assert watchdog.receive(np.array([3.0, 4.0]), 300 * MS) == 290 * MS
+        assert watchdog.torque(301 * MS)[0].tolist() == [3.0, 4.0]
+        assert watchdog.loss_events == 1
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragment"),
+    [
+        ({"driver.physics_rate": 0.0}, r"plant_sim\.driver\.physics_rate: must be positive"),
+        ({"driver.wrench_rate": 2000.0}, r"plant_sim\.driver\.wrench_rate: 2000\.0 Hz is above driver\.physics_rate"),
+        ({"driver.jitter": 0.001}, r"plant_sim\.driver\.jitter: 0\.001 s must be below half of the driver\.wrench"),
+        ({"driver.jitter": 0.0026, "driver.wrench_rate": 200.0}, r"plant_sim\.driver\.jitter: .*joint_state_rate"),
+        ({"driver.on_command_loss": "brake"}, r"plant_sim\.driver\.on_command_loss: must be one of"),
+        ({"driver.physics_rate": 1000}, r"plant_sim\.driver\.physics_rate: expected a float"),
+        ({"mode": "free_runing"}, r"plant_sim\.mode: must be one of \['lockstep', 'realtime', 'free_running'\]"),
+    ],
+)
+def test_driver_parameters_are_validated(changes, fragment):
+    with pytest.raises(ConfigError, match=fragment):
+        override_scenario(load_scenario(BASELINE), {"plant": changes})
+
+
+# --------------------------------------------------------------------------- the process
+class Probe:
+    """The robot interface's client side in this test process: records what arrives, sends commands."""
+
+    def __init__(self, domain: int):
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node("free_running_probe", context=self.context)
+        self.states: list[tuple[int, int, list[float]]] = []  # (arrival time.time_ns(), stamp ns, effort)
+        self.wrenches: list[tuple[int, int]] = []
+        self.clock: list[int] = []
+        self.truth: list[tuple[int, list[str], list[float]]] = []
+        self.sent: list[int] = []  # time.time_ns() of each command published
+        node = self.node
+        node.create_subscription(JointState, "/joint_states", self.on_state, QOS)
+        node.create_subscription(WrenchStamped, "/ft_sensor/wrench", self.on_wrench, QOS)
+        node.create_subscription(Clock, "/clock", lambda m: self.clock.append(stamp_ns(m.clock)), QOS)
+        node.create_subscription(JointState, "/plant_sim/ground_truth", self.on_truth, QOS)
+        self.commands = node.create_publisher(Float64MultiArray, "/effort_controller/commands", QOS)
+        # ~700 messages a second: the SingleThreadedExecutor falls behind here, the EventsExecutor keeps up
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(node)
+
+    def on_state(self, msg: JointState) -> None:
+        self.states.append((time.time_ns(), stamp_ns(msg.header.stamp), list(msg.effort)))
+
+    def on_wrench(self, msg: WrenchStamped) -> None:
+        self.wrenches.append((time.time_ns(), stamp_ns(msg.header.stamp)))
+
+    def on_truth(self, msg: JointState) -> None:
+        self.truth.append((stamp_ns(msg.header.stamp), list(msg.name), list(msg.position)))
+
+    def spin(self, seconds: float, command: np.ndarray | None = None, rate: float = 200.0) -> None:
+        """Spin for ``seconds``, sending ``command`` at ``rate`` if one is given."""
+        start = time.monotonic()
+        sent = 0
+        while (elapsed := time.monotonic() - start) < seconds:
+            if command is not None and elapsed >= sent / rate:
+                self.sent.append(time.time_ns())
+                self.commands.publish(Float64MultiArray(data=command.tolist()))
+                sent += 1
+            self.executor.spin_once(timeout_sec=0.0005)
+
+    def spin_until(self, condition: Callable[[], bool], what: str, timeout: float = MATCH_TIMEOUT) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+@contextmanager
+def free_running_plant(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *overrides: str
+) -> Iterator[tuple[subprocess.Popen, Probe, Path]]:
+    """The simulator in free_running mode and a probe on its domain; both shut down on the way out."""
+    env = isolated_env()
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    log = tmp_path / "plant_sim.log"
+    arguments = ["--ros-args", "--params-file", str(BASELINE), "-p", "mode:=free_running"]
+    arguments += ["-p", f"stats_output:={tmp_path / 'stats.json'}"]
+    for override in overrides:
+        arguments += ["-p", override]
+    plant = start_module("adaptive_force_control_ros.plant_sim_node", arguments, env, log)
+    probe = None
+    try:
+        probe = Probe(int(env["ROS_DOMAIN_ID"]))
+        probe.spin_until(lambda: len(probe.states) > 0 or plant.poll() is not None, "the first joint state")
+        assert plant.poll() is None, log.read_text()
+        yield plant, probe, log
+    finally:
+        stop(plant)
+        if probe is not None:
+            probe.close()
+
+
+def arrivals_in(samples: list, start: int, end: int) -> int:
+    return sum(start <= sample[0] < end for sample in samples)
+
+
+def test_publishes_each_sensor_at_its_own_rate_in_system_time_without_clock(tmp_path, monkeypatch):
+    with free_running_plant(tmp_path, monkeypatch, "stop_time:=4.0") as (plant, probe, log):
+        assert probe.node.count_publishers("/clock") == 0
+        probe.spin(0.3)
+        start = time.time_ns()
+        probe.spin(2.0)
+        end = time.time_ns()
+        interval = (end - start) * 1e-9
+        state_rate = arrivals_in(probe.states, start, end) / interval
+        wrench_rate = arrivals_in(probe.wrenches, start, end) / interval
+        assert probe.node.count_publishers("/clock") == 0
+        probe.spin_until(lambda: plant.poll() is not None, "the end of the run")
+        assert plant.returncode == 0, log.read_text()
+        probe.spin(0.2)  # the last messages
+    print(f"free running: {state_rate:.1f} joint states/s, {wrench_rate:.1f} wrenches/s")
+    assert 200.0 * 0.85 < state_rate < 200.0 * 1.15
+    assert 500.0 * 0.85 < wrench_rate < 500.0 * 1.15
+    assert probe.clock == []
+    state_stamps = np.array([stamp for _, stamp, _ in probe.states])
+    wrench_stamps = np.array([stamp for _, stamp in probe.wrenches])
+    assert np.all(np.diff(state_stamps) > 0) and np.all(np.diff(wrench_stamps) > 0)
+    # 5 ms and 2 ms schedules on a 1 ms physics grid: every other joint state shares a wrench's tick
+    assert len(set(state_stamps) & set(wrench_stamps)) < 0.6 * len(state_stamps)
+    # system-time stamps: start time plus physics time, close to the wall clock
+    offsets = np.array([stamp - arrival for arrival, stamp, _ in probe.states]) * 1e-9
+    assert np.max(np.abs(offsets)) < 0.5, offsets
+    # no jitter: the nominal period exactly
+    assert np.all(np.diff(state_stamps) == 5 * MS)
+    assert state_stamps[-1] - state_stamps[0] == 5 * MS * (len(state_stamps) - 1)  # none lost on the way
+    # the ground truth at every joint state (once its subscription matched), same stamps, torque = effort
+    truth = {stamp: (names, values) for stamp, names, values in probe.truth}
+    assert len(truth) > 600 and set(truth) == {stamp for stamp in state_stamps.tolist() if stamp >= min(truth)}
+    names, values = truth[int(state_stamps[-1])]
+    assert names == ["motion.r_p", "normal_force.r_f", "torque.joint1", "torque.joint2"]
+    assert values[0] == pytest.approx(-0.20943951023931953, abs=1e-9)  # at rest at r_p(0): no command sent
+    assert values[2:] == probe.states[-1][2] == [0.0, 0.0]
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    text = log.read_text()
+    print(f"plant stats: {json.dumps(stats)}")
+    assert "sim time 4.00 / 4.00 s" in text and "simulated 4.000 s: done" in text
+    assert stats["mode"] == "free_running"
+    assert (stats["states"], stats["wrenches"], stats["commands"]) == (801, 2001, 0)
+    assert stats["state_stamp_interval_median_s"] == stats["state_stamp_interval_max_s"] == 0.005
+    assert stats["physics_steps_skipped"] == 0 or "simulated time slips" in text
+
+
+def test_publish_clock_gives_sim_time_from_zero(tmp_path, monkeypatch):
+    with free_running_plant(tmp_path, monkeypatch, "stop_time:=2.0", "driver.publish_clock:=true") as (
+        plant,
+        probe,
+        log,
+    ):
+        assert probe.node.count_publishers("/clock") == 1
+        probe.spin_until(lambda: plant.poll() is not None, "the end of the run")
+        assert plant.returncode == 0, log.read_text()
+        probe.spin(0.2)
+    clock = np.array(probe.clock)
+    state_stamps = np.array([stamp for _, stamp, _ in probe.states])
+    assert clock.size > 0 and np.all(np.diff(clock) > 0)
+    assert clock[0] < 0.5e9 and state_stamps[0] < 0.5e9
+    assert clock[-1] == state_stamps[-1] == 2_000 * MS
+    # /clock at every sensor sample (once its subscription matched): no stamp is ahead of the clock
+    assert {stamp for stamp in state_stamps.tolist() if stamp >= clock[0]} <= set(clock.tolist())
+    assert {stamp for _, stamp in probe.wrenches if stamp >= clock[0]} <= set(clock.tolist())
+
+
+def test_jitter_spreads_the_sampling_instants_within_bounds(tmp_path, monkeypatch):
+    jitter = 0.002
+    # the wrench's 2 ms period allows no jitter of 2 ms (< half a period): sample it at 200 Hz here
+    overrides = ("stop_time:=3.0", f"driver.jitter:={jitter}", "driver.wrench_rate:=200.0", "driver.seed:=7")
+    with free_running_plant(tmp_path, monkeypatch, *overrides) as (plant, probe, log):
+        probe.spin_until(lambda: plant.poll() is not None, "the end of the run")
+        assert plant.returncode == 0, log.read_text()
+        probe.spin(0.2)
+    for stamps in ([stamp for _, stamp, _ in probe.states], [stamp for _, stamp in probe.wrenches]):
+        intervals = np.diff(np.array(stamps)) * 1e-9
+        print(f"jittered intervals: std {intervals.std() * 1e3:.3f} ms, {intervals.min():.4f} .. {intervals.max():.4f}")
+        assert intervals.size > 500
+        assert intervals.std() > 0.0003
+        assert np.all(intervals >= STATE_PERIOD - 2 * jitter - 0.001 - 1e-12)
+        assert np.all(intervals <= STATE_PERIOD + 2 * jitter + 0.001 + 1e-12)
+        assert np.median(intervals) == pytest.approx(STATE_PERIOD, abs=0.0011)
+        # realised at physics ticks
+        assert np.all(np.array(stamps) % MS == np.array(stamps)[0] % MS)
+    # the two sensors have their own draws
+    assert [stamp for _, stamp, _ in probe.states] != [stamp for _, stamp in probe.wrenches]
+
+
+def press_torque(normal_force: float = -10.0) -> np.ndarray:
+    """J_q^T [lambda; 0] at the initial state: presses on the surface and leaves the robot at rest."""
+    params = load_scenario(BASELINE).plant
+    model, surface = build_model(params), build_surface(params)
+    plant = build_plant(params, model, surface)
+    kinematics = task_kinematics(model, surface, plant.q, plant.qd)
+    return kinematics.joint_task_jacobian.T @ np.array([normal_force, 0.0])
+
+
+@pytest.mark.parametrize("action", ["hold", "zero"])
+def test_command_loss_holds_or_zeroes_the_torque(tmp_path, monkeypatch, action):
+    command = press_torque()
+    timeout = 0.1
+    overrides = ("stop_time:=30.0", f"driver.on_command_loss:={action}", f"driver.command_timeout:={timeout}")
+    with free_running_plant(tmp_path, monkeypatch, *overrides) as (plant, probe, log):
+        assert probe.node.count_publishers("/effort_controller/commands") == 1  # this probe; the driver never waited
+        probe.spin(0.2)
+        probe.spin_until(lambda: probe.commands.get_subscription_count() >= 1, "the driver's command subscription")
+        probe.spin(0.5, command)
+        last_sent = probe.sent[-1]
+        first_after = len(probe.states)
+        probe.spin(0.6)
+        lost_until = len(probe.states)
+        resumed_sent = time.time_ns()
+        probe.spin(0.3, command)  # commands resume
+        resumed_until = time.time_ns()
+        assert plant.poll() is None, log.read_text()
+        assert stop(plant) == [0]  # before the resumed commands could time out again
+    text = log.read_text()
+    during_loss = probe.states[first_after:lost_until]
+    assert len(during_loss) > 100
+    if action == "hold":
+        assert all(effort == command.tolist() for _, _, effort in during_loss)
+        assert "holding the last torque" in text
+    else:
+        first_zero = next(i for i, (_, _, effort) in enumerate(during_loss) if effort == [0.0, 0.0])
+        arrival, stamp, _ = during_loss[first_zero]
+        assert all(effort == command.tolist() for _, _, effort in during_loss[:first_zero])
+        assert all(effort == [0.0, 0.0] for _, _, effort in during_loss[first_zero:])
+        print(f"zero torque stamped {(stamp - last_sent) * 1e-9:.4f} s after the last command")
+        assert (stamp - last_sent) * 1e-9 < timeout + 2 * STATE_PERIOD
+        assert (arrival - last_sent) * 1e-9 >= timeout  # not before the timeout has passed
+        assert "applying zero torque" in text
+    assert text.count(f"no command for {timeout} s") == 1
+    assert text.count("commands resumed after") == 1
+    # before the first command: the initial torque (zero preload); after the resumption: the command again
+    assert probe.states[0][2] == [0.0, 0.0]
+    after = [effort for arrival, _, effort in probe.states if resumed_sent + 0.05e9 < arrival < resumed_until]
+    assert after and all(effort == command.tolist() for effort in after)
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    print(f"plant stats: {json.dumps(stats)}")
+    assert stats["command_loss_events"] == 1
+    assert stats["commands"] == len(probe.sent)
+    assert stats["state_to_command_latency_median_s"] is not None
+
+
+def test_bad_driver_parameter_ends_the_node_naming_the_key(tmp_path):
+    log = tmp_path / "plant_sim.log"
+    arguments = ["--ros-args", "--params-file", str(BASELINE), "-p", "mode:=free_running"]
+    plant = start_module(
+        "adaptive_force_control_ros.plant_sim_node", [*arguments, "-p", "driver.jitter:=0.003"], isolated_env(), log
+    )
+    try:
+        code = plant.wait(timeout=30)
+    finally:
+        stop(plant)
+    assert code == 2
+    assert "configuration error: plant_sim.driver.jitter: 0.003 s must be below half" in log.read_text()
+
+
+def test_a_stall_is_skipped_not_caught_up(tmp_path, monkeypatch):
+    """A stopped driver process (SIGSTOP) resumes at the wall clock: simulated time slips, stamps stay gap-free."""
+    stall = 0.4
+    with free_running_plant(tmp_path, monkeypatch, "stop_time:=30.0") as (plant, probe, log):
+        probe.spin(0.5)
+        plant.send_signal(signal.SIGSTOP)
+        time.sleep(stall)
+        plant.send_signal(signal.SIGCONT)
+        probe.spin(0.5)
+        assert stop(plant) == [0], log.read_text()
+    text = log.read_text()
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    print(f"stall of {stall} s: {stats['physics_steps_skipped']} physics steps skipped")
+    assert "fell behind the wall clock: skipped" in text and "simulated time slips" in text
+    assert 0.75 * stall * 1000 < stats["physics_steps_skipped"] < 1.1 * stall * 1000
+    stamps = np.array([stamp for _, stamp, _ in probe.states])
+    assert np.all(np.diff(stamps) == 5 * MS)  # the physics did not jump: no gap in the stamps
+    lag = (probe.states[-1][0] - probe.states[-1][1]) * 1e-9
+    assert 0.75 * stall < lag < stall + 0.1  # behind the system clock by the skipped time
+    assert stats["simulated_time_s"] < stats["wall_time_s"] - 0.75 * stall
