@@ -22,7 +22,8 @@ and DIR/logs/<node>.log.
   --free-running       the simulator behaves like a real robot's driver (rehearsal for a
                        real robot): no /clock, system-clock stamps, joint states at 200 Hz
                        and the wrench at 500 Hz on their own schedules; every node on wall time
-  --jitter S           with --free-running: each sensor sample's instant varies by up to +-S s
+  --jitter S           with --free-running: each joint state's sampling instant varies by up
+                       to +-S s (S < T/2; the wrench's: driver.wrench_jitter in the scenario)
   --out DIR            output folder (default out/ros_<scenario>)
   --no-figures         skip the PNG figures
   --startup-timeout S  wall seconds the graph may take to come up (default 60)
@@ -208,7 +209,7 @@ done
 # joint states: controller, trajectory (the motion starts at the first one), recorder; wrench:
 # controller, recorder; /clock: the recorder (a free-running driver publishes none)
 driver=()
-[ -n "$jitter" ] && driver=(-p "driver.jitter:=$jitter")
+[ -n "$jitter" ] && driver=(-p "driver.joint_state_jitter:=$jitter")
 start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$planned" "${driver[@]}" \
   -p required_state_subscribers:=3 -p required_wrench_subscribers:=2 -p required_clock_subscribers:=1 \
   -p "startup_timeout:=$startup_timeout" -p "stats_output:=$out/plant_stats.json"

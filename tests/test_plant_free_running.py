@@ -97,8 +97,8 @@ def test_watchdog_holds_or_zeroes_after_the_timeout():
     [
         ({"driver.physics_rate": 0.0}, r"plant_sim\.driver\.physics_rate: must be positive"),
         ({"driver.wrench_rate": 2000.0}, r"plant_sim\.driver\.wrench_rate: 2000\.0 Hz is above driver\.physics_rate"),
-        ({"driver.jitter": 0.001}, r"plant_sim\.driver\.jitter: 0\.001 s must be below half of the driver\.wrench"),
-        ({"driver.jitter": 0.0026, "driver.wrench_rate": 200.0}, r"plant_sim\.driver\.jitter: .*joint_state_rate"),
+        ({"driver.wrench_jitter": 0.001}, r"plant_sim\.driver\.wrench_jitter: 0\.001 s must be below half of the"),
+        ({"driver.joint_state_jitter": 0.0026}, r"plant_sim\.driver\.joint_state_jitter: .*joint_state_rate"),
         ({"driver.on_command_loss": "brake"}, r"plant_sim\.driver\.on_command_loss: must be one of"),
         ({"driver.physics_rate": 1000}, r"plant_sim\.driver\.physics_rate: expected a float"),
         ({"mode": "free_runing"}, r"plant_sim\.mode: must be one of \['lockstep', 'realtime', 'free_running'\]"),
@@ -264,25 +264,30 @@ def test_publish_clock_gives_sim_time_from_zero(tmp_path, monkeypatch):
 
 
 def test_jitter_spreads_the_sampling_instants_within_bounds(tmp_path, monkeypatch):
-    jitter = 0.002
-    # the wrench's 2 ms period allows no jitter of 2 ms (< half a period): sample it at 200 Hz here
-    overrides = ("stop_time:=3.0", f"driver.jitter:={jitter}", "driver.wrench_rate:=200.0", "driver.seed:=7")
+    jitters = {"joint_state": (0.002, STATE_PERIOD), "wrench": (0.0009, 0.002)}  # realised at 1 ms ticks
+    overrides = (
+        "stop_time:=3.0",
+        f"driver.joint_state_jitter:={jitters['joint_state'][0]}",
+        f"driver.wrench_jitter:={jitters['wrench'][0]}",
+        "driver.seed:=7",
+    )
     with free_running_plant(tmp_path, monkeypatch, *overrides) as (plant, probe, log):
         probe.spin_until(lambda: plant.poll() is not None, "the end of the run")
         assert plant.returncode == 0, log.read_text()
         probe.spin(0.2)
-    for stamps in ([stamp for _, stamp, _ in probe.states], [stamp for _, stamp in probe.wrenches]):
+    sensors = {"joint_state": [stamp for _, stamp, _ in probe.states], "wrench": [stamp for _, stamp in probe.wrenches]}
+    for name, stamps in sensors.items():
+        jitter, period = jitters[name]
         intervals = np.diff(np.array(stamps)) * 1e-9
-        print(f"jittered intervals: std {intervals.std() * 1e3:.3f} ms, {intervals.min():.4f} .. {intervals.max():.4f}")
+        spread = f"std {intervals.std() * 1e3:.3f} ms, {intervals.min():.4f} .. {intervals.max():.4f} s"
+        print(f"{name}: jittered intervals {spread}")
         assert intervals.size > 500
-        assert intervals.std() > 0.0003
-        assert np.all(intervals >= STATE_PERIOD - 2 * jitter - 0.001 - 1e-12)
-        assert np.all(intervals <= STATE_PERIOD + 2 * jitter + 0.001 + 1e-12)
-        assert np.median(intervals) == pytest.approx(STATE_PERIOD, abs=0.0011)
+        assert intervals.std() > 0.3 * jitter
+        assert np.all(intervals >= period - 2 * jitter - 0.001 - 1e-12)
+        assert np.all(intervals <= period + 2 * jitter + 0.001 + 1e-12)
+        assert np.median(intervals) == pytest.approx(period, abs=0.0011)
         # realised at physics ticks
         assert np.all(np.array(stamps) % MS == np.array(stamps)[0] % MS)
-    # the two sensors have their own draws
-    assert [stamp for _, stamp, _ in probe.states] != [stamp for _, stamp in probe.wrenches]
 
 
 def press_torque(normal_force: float = -10.0) -> np.ndarray:
@@ -345,14 +350,17 @@ def test_bad_driver_parameter_ends_the_node_naming_the_key(tmp_path):
     log = tmp_path / "plant_sim.log"
     arguments = ["--ros-args", "--params-file", str(BASELINE), "-p", "mode:=free_running"]
     plant = start_module(
-        "adaptive_force_control_ros.plant_sim_node", [*arguments, "-p", "driver.jitter:=0.003"], isolated_env(), log
+        "adaptive_force_control_ros.plant_sim_node",
+        [*arguments, "-p", "driver.joint_state_jitter:=0.003"],
+        isolated_env(),
+        log,
     )
     try:
         code = plant.wait(timeout=30)
     finally:
         stop(plant)
     assert code == 2
-    assert "configuration error: plant_sim.driver.jitter: 0.003 s must be below half" in log.read_text()
+    assert "configuration error: plant_sim.driver.joint_state_jitter: 0.003 s must be below half" in log.read_text()
 
 
 def test_a_stall_is_skipped_not_caught_up(tmp_path, monkeypatch):

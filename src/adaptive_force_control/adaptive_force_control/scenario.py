@@ -90,8 +90,11 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "driver.physics_rate": Spec("float", 1000.0, minimum=0.0, doc="free_running: simulated robot's loop rate (Hz)"),
     "driver.joint_state_rate": Spec("float", 200.0, minimum=0.0, doc="free_running: /joint_states rate (Hz)"),
     "driver.wrench_rate": Spec("float", 500.0, minimum=0.0, doc="free_running: wrench rate (Hz)"),
-    "driver.jitter": Spec(
-        "float", 0.0, minimum=0.0, doc="free_running: sampling instants offset by U[-jitter, +jitter] (s)"
+    "driver.joint_state_jitter": Spec(
+        "float", 0.0, minimum=0.0, doc="free_running: joint-state sampling instants offset by U[-jitter, +jitter] (s)"
+    ),
+    "driver.wrench_jitter": Spec(
+        "float", 0.0, minimum=0.0, doc="free_running: wrench sampling instants offset by U[-jitter, +jitter] (s)"
     ),
     "driver.seed": Spec("int", 0, minimum=0, doc="free_running: seed of the sampling jitter"),
     "driver.publish_clock": Spec(
@@ -301,9 +304,10 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                     f"{node}.{name}: {params[name]!r} Hz is above driver.physics_rate "
                     f"({params['driver.physics_rate']!r} Hz): a sensor cannot sample faster than the robot's loop"
                 )
-            if params["driver.jitter"] >= 0.5 / params[name]:
+            jitter = name.replace("_rate", "_jitter")
+            if params[jitter] >= 0.5 / params[name]:
                 raise ConfigError(
-                    f"{node}.driver.jitter: {params['driver.jitter']!r} s must be below half of the {name} "
+                    f"{node}.{jitter}: {params[jitter]!r} s must be below half of the {name} "
                     f"period ({0.5 / params[name]:.6g} s), or samples could swap order"
                 )
     elif node == CONTROLLER_NODE:

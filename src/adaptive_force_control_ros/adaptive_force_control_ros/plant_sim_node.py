@@ -264,15 +264,20 @@ class FreeRunningDriver:
             *(f"normal_force.{name}" for name in params["task.constraint_coordinates"]),
             *(f"torque.{joint}" for joint in self.joints),
         ]
-        jitter_ns = round(params["driver.jitter"] * 1e9)
         state_rng, wrench_rng = (
             np.random.default_rng(s) for s in np.random.SeedSequence(params["driver.seed"]).spawn(2)
         )
         self.state_schedule = SensorSchedule(
-            rate_period_ns(params["driver.joint_state_rate"]), self.tick_ns, jitter_ns, state_rng
+            rate_period_ns(params["driver.joint_state_rate"]),
+            self.tick_ns,
+            round(params["driver.joint_state_jitter"] * 1e9),
+            state_rng,
         )
         self.wrench_schedule = SensorSchedule(
-            rate_period_ns(params["driver.wrench_rate"]), self.tick_ns, jitter_ns, wrench_rng
+            rate_period_ns(params["driver.wrench_rate"]),
+            self.tick_ns,
+            round(params["driver.wrench_jitter"] * 1e9),
+            wrench_rng,
         )
         self.pacer = PhysicsPacer(self.tick_ns, max(1, math.ceil(MAX_CATCH_UP * 1e9 / self.tick_ns)))
         self.watchdog = CommandWatchdog(
@@ -313,7 +318,8 @@ class FreeRunningDriver:
         base = "sim time from 0 with /clock" if self.clock_pub else "system-time stamps, no /clock"
         self.logger.info(
             f"free_running mode: physics {rate} Hz, joint states {params['driver.joint_state_rate']} Hz, "
-            f"wrench {params['driver.wrench_rate']} Hz, jitter {params['driver.jitter']} s, {base}; "
+            f"wrench {params['driver.wrench_rate']} Hz, jitter {params['driver.joint_state_jitter']} / "
+            f"{params['driver.wrench_jitter']} s, {base}; "
             f"on command loss ({params['driver.command_timeout']} s): {params['driver.on_command_loss']}; "
             f"waiting for {params['required_state_subscribers']} / {params['required_wrench_subscribers']} "
             "subscriber(s) on joint states / wrench"
