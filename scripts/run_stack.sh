@@ -5,7 +5,7 @@ set -euo pipefail
 
 usage() {
   cat <<'USAGE'
-usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S]]
+usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S] [--sim-clock]]
                 [--out DIR] [--no-figures] [--startup-timeout S]
        ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
 
@@ -21,9 +21,12 @@ and DIR/logs/<node>.log.
                        default is lockstep (one sample per command, faster than real time)
   --free-running       the simulator behaves like a real robot's driver (rehearsal for a
                        real robot): no /clock, system-clock stamps, joint states at 200 Hz
-                       and the wrench at 500 Hz on their own schedules; every node on wall time
+                       and the wrench at 500 Hz on their own schedules; every node on wall
+                       time; the motion starts after 1 s of pressing at rest (start_delay)
   --jitter S           with --free-running: each joint state's sampling instant varies by up
                        to +-S s (S < T/2; the wrench's: driver.wrench_jitter in the scenario)
+  --sim-clock          with --free-running: the simulator publishes /clock and stamps in sim
+                       time (state and wrench still on their own schedules); nodes follow it
   --out DIR            output folder (default out/ros_<scenario>)
   --no-figures         skip the PNG figures
   --startup-timeout S  wall seconds the graph may take to come up (default 60)
@@ -37,6 +40,7 @@ out=""
 figures=true
 startup_timeout=60
 jitter=""
+sim_clock=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="${2:?--scenario needs a file}"; shift 2 ;;
@@ -44,6 +48,7 @@ while [ $# -gt 0 ]; do
     --realtime) mode=realtime; shift ;;
     --free-running) mode=free_running; shift ;;
     --jitter) jitter="${2:?--jitter needs seconds}"; shift 2 ;;
+    --sim-clock) sim_clock=true; shift ;;
     --out) out="${2:?--out needs a folder}"; shift 2 ;;
     --no-figures) figures=false; shift ;;
     --startup-timeout) startup_timeout="${2:?--startup-timeout needs seconds}"; shift 2 ;;
@@ -54,6 +59,10 @@ done
 [ -f "$scenario" ] || { echo "error: scenario file $scenario not found" >&2; exit 2; }
 [[ "$startup_timeout" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --startup-timeout needs seconds" >&2; exit 2; }
 [[ "$startup_timeout" == *.* ]] || startup_timeout="$startup_timeout.0"  # a ROS 2 double
+if $sim_clock && [ "$mode" != free_running ]; then
+  echo "error: --sim-clock needs --free-running (the other modes always publish /clock)" >&2
+  exit 2
+fi
 if [ -n "$jitter" ]; then
   [ "$mode" = free_running ] || { echo "error: --jitter needs --free-running" >&2; exit 2; }
   [[ "$jitter" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --jitter needs seconds, got $jitter" >&2; exit 2; }
@@ -183,11 +192,15 @@ params=(--ros-args --params-file "$scenario")
 echo "starting the nodes ($mode mode, ${planned} s simulated; logs in $out/logs)"
 # Simulated time where the simulator publishes /clock; a free-running "driver" publishes none.
 sim_time=true
-[ "$mode" = free_running ] && sim_time=false
+[ "$mode" = free_running ] && ! $sim_clock && sim_time=false
 start_node recorder recorder --ros-args -p "output:=$out/run.mcap" -p "use_sim_time:=$sim_time"
 start_node adaptive_controller adaptive_controller "${params[@]}" -p "use_sim_time:=$sim_time" \
   -p required_command_subscribers:=2 -p required_monitor_subscribers:=1
-start_node trajectory trajectory "${params[@]}" -p required_subscribers:=2
+# A free-running "robot" presses and settles at the motion's initial point for a second before
+# the motion starts (the reference holds it meanwhile), as one starts a real robot's motion.
+settle=0.0
+[ "$mode" = free_running ] && settle=1.0
+start_node trajectory trajectory "${params[@]}" -p required_subscribers:=2 -p "start_delay:=$settle"
 
 # The graph is ready for the plant once the recorder records every topic published so far.
 wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)
@@ -209,8 +222,10 @@ done
 # joint states: controller, trajectory (the motion starts at the first one), recorder; wrench:
 # controller, recorder; /clock: the recorder (a free-running driver publishes none)
 driver=()
-[ -n "$jitter" ] && driver=(-p "driver.joint_state_jitter:=$jitter")
-start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$planned" "${driver[@]}" \
+[ -n "$jitter" ] && driver+=(-p "driver.joint_state_jitter:=$jitter")
+$sim_clock && driver+=(-p driver.publish_clock:=true)
+stop_time="$("$PY" -c "print($planned + $settle)")"
+start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$stop_time" "${driver[@]}" \
   -p required_state_subscribers:=3 -p required_wrench_subscribers:=2 -p required_clock_subscribers:=1 \
   -p "startup_timeout:=$startup_timeout" -p "stats_output:=$out/plant_stats.json"
 

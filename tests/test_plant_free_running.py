@@ -177,7 +177,8 @@ def free_running_plant(
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     log = tmp_path / "plant_sim.log"
     arguments = ["--ros-args", "--params-file", str(BASELINE), "-p", "mode:=free_running"]
-    arguments += ["-p", f"stats_output:={tmp_path / 'stats.json'}"]
+    # 1 ms ticks (the default is 500 Hz): the sensors' own schedules and the jitter show at this resolution
+    arguments += ["-p", f"stats_output:={tmp_path / 'stats.json'}", "-p", "driver.physics_rate:=1000.0"]
     for override in overrides:
         arguments += ["-p", override]
     plant = start_module("adaptive_force_control_ros.plant_sim_node", arguments, env, log)
@@ -258,9 +259,8 @@ def test_publish_clock_gives_sim_time_from_zero(tmp_path, monkeypatch):
     assert clock.size > 0 and np.all(np.diff(clock) > 0)
     assert clock[0] < 0.5e9 and state_stamps[0] < 0.5e9
     assert clock[-1] == state_stamps[-1] == 2_000 * MS
-    # /clock at every sensor sample (once its subscription matched): no stamp is ahead of the clock
-    assert {stamp for stamp in state_stamps.tolist() if stamp >= clock[0]} <= set(clock.tolist())
-    assert {stamp for _, stamp in probe.wrenches if stamp >= clock[0]} <= set(clock.tolist())
+    # /clock at every joint-state sample (once its subscription matched): the clock is the state's stamp
+    assert {stamp for stamp in state_stamps.tolist() if stamp >= clock[0]} == set(clock.tolist())
 
 
 def test_jitter_spreads_the_sampling_instants_within_bounds(tmp_path, monkeypatch):

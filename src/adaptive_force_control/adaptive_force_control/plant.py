@@ -133,13 +133,13 @@ class ConstrainedPlant:
         force, normal = self._contact_force(self.q, self.qd, self.slip)
         return PlantMeasurement(self.time, self.q.copy(), self.qd.copy(), force, normal, self.torque.copy())
 
-    def step(self, torque: np.ndarray) -> None:
-        """Hold ``torque`` for one sample time and advance to the next sample."""
+    def step(self, torque: np.ndarray, samples: int = 1) -> None:
+        """Hold ``torque`` for ``samples`` sample times (in ``substeps`` RK4 steps) and advance."""
         self.torque = np.asarray(torque, dtype=float).copy()
-        h = self.sample_time / self.substeps
+        h = samples * self.sample_time / self.substeps
         for index in range(self.substeps):
             self._substep(self.time + index * h, h)
-        self.samples += 1
+        self.samples += samples
         self.time = self.samples * self.sample_time
         self._check_configuration()
 

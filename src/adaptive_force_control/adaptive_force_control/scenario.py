@@ -87,7 +87,7 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "progress_period": Spec("float", 1.0, minimum=0.0, doc="ROS: simulated seconds between progress lines"),
     "stats_output": Spec("str", "", doc="ROS real-time mode: write latency and jitter figures to this JSON file"),
     # ROS free_running mode only (a ros2_control-like driver; sample_time is then the controller's alone):
-    "driver.physics_rate": Spec("float", 1000.0, minimum=0.0, doc="free_running: simulated robot's loop rate (Hz)"),
+    "driver.physics_rate": Spec("float", 500.0, minimum=0.0, doc="free_running: the simulated robot's loop rate (Hz)"),
     "driver.joint_state_rate": Spec("float", 200.0, minimum=0.0, doc="free_running: /joint_states rate (Hz)"),
     "driver.wrench_rate": Spec("float", 500.0, minimum=0.0, doc="free_running: wrench rate (Hz)"),
     "driver.joint_state_jitter": Spec(
@@ -97,6 +97,12 @@ PLANT_SCHEMA: dict[str, Spec] = {
         "float", 0.0, minimum=0.0, doc="free_running: wrench sampling instants offset by U[-jitter, +jitter] (s)"
     ),
     "driver.seed": Spec("int", 0, minimum=0, doc="free_running: seed of the sampling jitter"),
+    "driver.nice": Spec(
+        "int",
+        -10,
+        doc="free_running: change of the simulator's scheduling niceness (negative: first on the CPU, as a "
+        "robot's own controller would be; needs the right to, else it runs as it is and says so)",
+    ),
     "driver.publish_clock": Spec(
         "bool", False, doc="free_running: publish /clock and stamp in sim time; false: no /clock, system-time stamps"
     ),
@@ -152,6 +158,12 @@ EXPERIMENT_SCHEMA: dict[str, Spec] = {
 def trajectory_schema(shared: dict[str, Any]) -> dict[str, Spec]:
     """Harmonic coefficients per task coordinate; defaults are the paper's r_pd and f_nd."""
     schema: dict[str, Spec] = {
+        "start_delay": Spec(
+            "float",
+            0.0,
+            minimum=0.0,
+            doc="ROS: the motion starts this long (s) after the first joint state; until then its start is held",
+        ),
         "horizon": Spec("float", 1.0, minimum=1e-9, doc="ROS: each /reference message spans this long (s)"),
         "point_stride": Spec("int", 1, minimum=1, doc="ROS: sample times between two points of /reference"),
         "required_subscribers": Spec("int", 1, minimum=0, doc="ROS: /reference subscribers needed before publishing"),

@@ -123,6 +123,12 @@ class CommandWatchdog:
         self.received_ns = wall_ns
         return gap
 
+    def loss_ns(self) -> int | None:
+        """When the newest command will count as lost (None: none yet, or lost already)."""
+        if self.command is None or self.lost:
+            return None
+        return self.received_ns + self.timeout_ns
+
     def torque(self, wall_ns: int) -> tuple[np.ndarray, bool]:
         """(the torque to apply now, whether the command was lost just now)."""
         if self.command is None:

@@ -89,14 +89,15 @@ class BagContents:
 def series_from_bag(
     path: Path, controller: str = "/adaptive_controller", plant: str = "plant_sim"
 ) -> tuple[dict[str, np.ndarray], BagContents]:
-    """The run's time series, one row per sample the controller computed."""
+    """The run's time series, one row per sample the controller computed from the motion's start on."""
     contents = BagContents(path, controller, plant)
-    if not contents.signals:
+    start = motion_start_ns(contents) if contents.signals else 0
+    stamps = sorted(stamp for stamp in contents.signals if stamp >= start)
+    if not stamps:
         raise ValueError(f"{path}: no {controller}/signals messages: was the controller running and recorded?")
-    stamps = sorted(contents.signals)
     names = contents.signal_names
     values = np.array([contents.signals[s] for s in stamps])
-    series: dict[str, np.ndarray] = {"time": (np.array(stamps) - motion_start_ns(contents)) / NS}
+    series: dict[str, np.ndarray] = {"time": (np.array(stamps) - start) / NS}
     joints = [name.removeprefix("torque.") for name in names if name.startswith("torque.")]
     for key, prefix in _SIGNAL_SERIES:
         series[key] = values[:, _columns(names, prefix)]
@@ -139,7 +140,7 @@ def true_errors(contents: BagContents) -> dict[str, np.ndarray] | None:
     force_columns = [truth.index(f"normal_force.{c}") for c in constraints]
     rows = {"time": [], "motion_error": [], "force_error": []}
     start = motion_start_ns(contents)
-    for stamp in sorted(contents.ground_truth):
+    for stamp in sorted(s for s in contents.ground_truth if s >= start):
         reference = references.sample(stamp)
         if reference is None:
             continue

@@ -227,7 +227,11 @@ class ControllerNode(StoppableNode):
         now = time.monotonic()
         if now - self.last_warning >= WARNING_PERIOD:
             self.last_warning = now
-            (self.get_logger().error if level is Level.ERROR else self.get_logger().warning)(text)
+            # (rclpy wants one severity per call site)
+            if level is Level.ERROR:
+                self.get_logger().error(text)
+            else:
+                self.get_logger().warning(text)
 
     def health(self) -> Health:
         """The timing rule's report, with rejected messages and the loop's latency added."""

@@ -107,7 +107,7 @@ def reference_message(
         point.velocities = zeros_m + trajectory.motion_velocity[i].tolist()
         point.accelerations = zeros_m + trajectory.motion_acceleration[i].tolist()
         point.effort = trajectory.normal_force[i].tolist() + zeros_p
-        offset = t_ns - trajectory.start_ns
+        offset = t_ns - trajectory.start_ns  # negative before the start: sec < 0, 0 <= nanosec < 1e9
         point.time_from_start = Duration(sec=offset // 1_000_000_000, nanosec=offset % 1_000_000_000)
         points.append(point)
     msg.points = points

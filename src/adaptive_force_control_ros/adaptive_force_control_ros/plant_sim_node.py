@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from array import array
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +33,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
-from adaptive_force_control.plant import PlantFaultError
+from adaptive_force_control.plant import PlantFaultError, PlantMeasurement
 from adaptive_force_control.scenario import (
     PLANT_NODE,
     PLANT_SCHEMA,
@@ -52,6 +54,8 @@ from .ros_parameters import declare_and_validate
 PLANT_STOPPED = 3
 #: wall seconds without a command after which lockstep repeats the current /clock
 CLOCK_REPEAT_PERIOD = 0.1
+#: free-running: plant samples per physics tick; a command takes effect at the first one after its arrival
+COMMAND_GRID = 10
 #: free-running: a backlog of physics steps longer than this (s) is skipped, not caught up
 MAX_CATCH_UP = 0.05
 #: free-running: wall seconds between two warnings about skipped physics steps
@@ -239,11 +243,12 @@ class PlantSimNode(StoppableNode):
 class FreeRunningDriver:
     """The simulator as a free-running robot driver, on the node it is given (mode free_running).
 
-    A steady-clock timer at the physics period advances the plant, one physics step at a
-    time with the newest command (or the command-loss action), to the wall time elapsed
-    since the start. At each step the sensors whose sampling tick has come publish, stamped
-    with that step's time: system time at the start plus physics time, or with
-    driver.publish_clock physics time from 0 (and /clock at each sampling step).
+    A steady-clock timer at the physics period follows the wall clock on a grid of physics
+    ticks. The plant is integrated up to each tick at which a sensor samples, in stretches
+    of constant torque (the newest command from the first tick after its arrival, or the
+    command-loss action); the sensors due there publish, stamped with that tick's time:
+    system time at the start plus physics time, or with driver.publish_clock physics time
+    from 0 (and /clock with each joint state).
     """
 
     def __init__(self, node: StoppableNode, params: dict) -> None:
@@ -255,7 +260,8 @@ class FreeRunningDriver:
         rate = params["driver.physics_rate"]
         self.tick_ns = rate_period_ns(rate)
         # the plant's own sample is the physics step; the controller's sample_time plays no part here
-        self.plant = build_plant({**params, "sample_time": 1.0 / rate}, self.model, self.surface)
+        # the plant's own sample: a fine grid on which commands take effect (the physics ticks pace the sensors)
+        self.plant = build_plant({**params, "sample_time": 1.0 / (rate * COMMAND_GRID)}, self.model, self.surface)
         self.joints = params["joints"]
         self.motion_names = params["task.motion_coordinates"]
         self.constraint_count = len(params["task.constraint_coordinates"])
@@ -293,13 +299,15 @@ class FreeRunningDriver:
         self.state_pub = node.create_publisher(interface.JointState, interface.JOINT_STATES_TOPIC, qos)
         self.wrench_pub = node.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
         self.truth_pub = node.create_publisher(interface.JointState, GROUND_TRUTH_TOPIC, qos)
-        node.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
+        self.command_sub = node.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.epoch_ns = 0
         self.started_wall = time.monotonic_ns()
         self.running = False
         self.last_progress = -np.inf
-        self.counts = {"states": 0, "wrenches": 0, "commands": 0}
+        self.counts = {"states": 0, "wrenches": 0, "commands": 0, "integration_steps": 0}
+        self.pending_commands: deque[tuple[int, np.ndarray]] = deque()
+        self.held: deque[tuple[int, bool, bool, PlantMeasurement]] = deque()  # computed ahead of their tick
         self.skipped_since_warning = 0
         self.last_skip_warning = -np.inf
         # figures for stats_output (kept only when it is asked for)
@@ -340,13 +348,26 @@ class FreeRunningDriver:
             return
         self.ready_timer.cancel()
         self.logger.info("graph ready: starting at t = 0")
+        self.raise_priority()
         self.running = True
         self.cpu_start = time.process_time()
         self.epoch_ns = 0 if self.clock_pub else time.time_ns()
         self.run_started_wall = time.monotonic_ns()
         self.pacer.start(self.run_started_wall)
-        self.sample(0)
+        self.publish(*self.take(0))
         self.node.create_timer(self.tick_ns * 1e-9, self.on_tick, clock=self.steady)
+
+    def raise_priority(self) -> None:
+        """driver.nice: a real robot's control loop has a computer of its own; this one gets the CPU first."""
+        change = self.params["driver.nice"]
+        if change == 0:
+            return
+        try:
+            niceness = os.nice(change)
+        except OSError as error:
+            self.logger.warning(f"could not change the driver's niceness by {change} ({error}): it runs as it is")
+            return
+        self.logger.info(f"driver niceness {niceness} (driver.nice = {change})")
 
     # ----------------------------------------------------------------------- the loop
     def on_command(self, msg: Float64MultiArray) -> None:
@@ -360,40 +381,88 @@ class FreeRunningDriver:
         self.counts["commands"] += 1
         if self.keep_stats and self.running:
             self.command_walls.append(now)
-        gap = self.watchdog.receive(torque, now)
-        if gap is not None:
-            self.logger.warning(f"commands resumed after {gap * 1e-9:.3f} s without one")
+        self.pending_commands.append((now, torque))  # applied from the first physics tick at or after now
 
     def on_tick(self) -> None:
+        """Integrate up to each sensor sample the wall clock has reached, and publish it.
+
+        Between two samples the plant is stepped once per stretch of constant torque: a command
+        takes effect at the first physics tick at or after its arrival, never earlier, and a
+        command loss at the tick its timeout runs out. Ticks with nothing due cost nothing.
+        """
         if not self.running:
             return
+        self.take_commands()
         now = time.monotonic_ns()
-        torque, lost = self.watchdog.torque(now)
-        if lost:
-            action = (
-                "applying zero torque"
-                if self.watchdog.action == "zero"
-                else f"holding the last torque {np.round(torque, 6).tolist()}"
-            )
-            self.logger.warning(f"no command for {self.params['driver.command_timeout']} s: {action}")
         steps, skipped = self.pacer.due(now)
         if skipped:
             self.note_skipped(skipped, now)
-        for _ in range(steps):
-            try:
-                self.plant.step(torque)
-            except (PlantFaultError, SingularJacobianError) as fault:
-                self.stop(PLANT_STOPPED, f"the simulated plant stopped the run: {fault}")
+        reached = self.pacer.tick
+        while self.held and self.held[0][0] <= reached:
+            self.publish(*self.held.popleft())
+        # The torque up to tick reached + 1 is known now (a command arriving later acts from
+        # there on), so the sample of that tick is computed ahead and published when it is due.
+        while not self.held:
+            event = min(self.state_schedule.next_tick, self.wrench_schedule.next_tick)
+            if event > reached + 1 or (self.stop_tick is not None and event > self.stop_tick):
+                break
+            if not self.advance_to(event):
                 return
-            tick = self.plant.samples
-            self.sample(tick)
-            if self.stop_tick is not None and tick >= self.stop_tick:
-                self.stop(0, f"simulated {tick * self.tick_ns * 1e-9:.3f} s: done")
-                return
+            sample = self.take(event)
+            if event <= reached:
+                self.publish(*sample)
+            else:
+                self.held.append(sample)
+        if self.stop_tick is not None and reached >= self.stop_tick and not self.held:
+            self.stop(0, f"simulated {self.stop_tick * self.tick_ns * 1e-9:.3f} s: done")
+            return
         if self.keep_stats:
             self.tick_walls.append(now)
             self.tick_costs.append(time.monotonic_ns() - now)
             self.tick_steps.append(steps)
+
+    def take_commands(self) -> None:
+        """Commands waiting in the subscription, taken here rather than behind queued timer events."""
+        with self.command_sub.handle:
+            while (taken := self.command_sub.handle.take_message(Float64MultiArray, False)) is not None:
+                self.on_command(taken[0])
+
+    def first_sample_at(self, wall_ns: int) -> int:
+        """The first plant sample (COMMAND_GRID per physics tick) whose wall time is at or after ``wall_ns``."""
+        return -((self.pacer.origin_ns - wall_ns) * COMMAND_GRID // self.tick_ns)
+
+    def advance_to(self, tick: int) -> bool:
+        """Step the plant to ``tick`` in stretches of constant torque; False if the plant stopped the run."""
+        target = tick * COMMAND_GRID
+        while self.plant.samples < target:
+            start = self.plant.samples
+            start_wall = self.pacer.origin_ns + start * self.tick_ns // COMMAND_GRID
+            while self.pending_commands and self.pending_commands[0][0] <= start_wall:
+                arrival, command = self.pending_commands.popleft()
+                gap = self.watchdog.receive(command, arrival)
+                if gap is not None:
+                    self.logger.warning(f"commands resumed after {gap * 1e-9:.3f} s without one")
+            torque, lost = self.watchdog.torque(start_wall)
+            if lost:
+                action = (
+                    "applying zero torque"
+                    if self.watchdog.action == "zero"
+                    else f"holding the last torque {np.round(torque, 6).tolist()}"
+                )
+                self.logger.warning(f"no command for {self.params['driver.command_timeout']} s: {action}")
+            end = target
+            if self.pending_commands:
+                end = min(end, self.first_sample_at(self.pending_commands[0][0]))
+            loss = self.watchdog.loss_ns()
+            if loss is not None:
+                end = min(end, self.first_sample_at(loss + 1))
+            try:
+                self.plant.step(torque, max(1, end - start))
+            except (PlantFaultError, SingularJacobianError) as fault:
+                self.stop(PLANT_STOPPED, f"the simulated plant stopped the run: {fault}")
+                return False
+            self.counts["integration_steps"] += 1
+        return True
 
     def note_skipped(self, skipped: int, now: int) -> None:
         self.skipped_since_warning += skipped
@@ -406,17 +475,23 @@ class FreeRunningDriver:
             self.last_skip_warning = now
             self.skipped_since_warning = 0
 
-    def sample(self, tick: int) -> None:
-        """The sensors due at this physics tick publish what the plant measures there."""
-        state_due = self.state_schedule.due(tick)
-        wrench_due = self.wrench_schedule.due(tick)
-        if not (state_due or wrench_due):
-            return
+    def take(self, tick: int) -> tuple[int, bool, bool, PlantMeasurement]:
+        """What the sensors due at this physics tick (the plant's current one) measure."""
+        return tick, self.state_schedule.due(tick), self.wrench_schedule.due(tick), self.plant.measure()
+
+    def publish(self, tick: int, state_due: bool, wrench_due: bool, measured: PlantMeasurement) -> None:
+        """The samples of one physics tick, stamped with its time: the wrench before the joint state,
+        which is what the controller computes on (so it finds this tick's wrench already there)."""
         sim_ns = tick * self.tick_ns
         ns = self.epoch_ns + sim_ns
-        measured = self.plant.measure()
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and state_due:  # /clock at the joint-state rate: a wrench may be ahead
             self.clock_pub.publish(interface.clock_message(sim_ns))
+        if wrench_due:
+            reading = sensor_reading(
+                self.model, measured.position, measured.contact_force, self.params["sensor.mounting_angle"]
+            )
+            self.wrench_pub.publish(interface.wrench_message(ns, self.params["sensor.frame_id"], reading))
+            self.counts["wrenches"] += 1
         if state_due:
             wall = time.monotonic_ns()
             self.state_pub.publish(
@@ -435,12 +510,6 @@ class FreeRunningDriver:
             if self.keep_stats:
                 self.state_stamps.append(ns)
                 self.state_walls.append(wall)
-        if wrench_due:
-            reading = sensor_reading(
-                self.model, measured.position, measured.contact_force, self.params["sensor.mounting_angle"]
-            )
-            self.wrench_pub.publish(interface.wrench_message(ns, self.params["sensor.frame_id"], reading))
-            self.counts["wrenches"] += 1
         t = sim_ns * 1e-9
         if t - self.last_progress >= self.params["progress_period"] - 1e-9:
             self.last_progress = t
@@ -470,7 +539,7 @@ class FreeRunningDriver:
             **self.counts,
             "command_loss_events": self.watchdog.loss_events,
             "physics_steps_skipped": self.pacer.skipped,
-            "simulated_time_s": self.plant.samples * self.tick_ns * 1e-9,
+            "simulated_time_s": self.plant.samples * self.tick_ns / COMMAND_GRID * 1e-9,
             "wall_time_s": (self.wall_end - self.run_started_wall) * 1e-9 if self.wall_end else 0.0,
             "cpu_time_s": self.cpu_end - self.cpu_start,
         }

@@ -1,20 +1,25 @@
 """Trajectory node: the desired motion r_pd and normal force lambda_d on /reference, over a horizon.
 
-The motion starts at the stamp of the first joint state the node receives, on the driver's
-own time base (sim time, wall time or a robot's clock: no /clock needed). Each message is
-a ``trajectory_msgs/JointTrajectory`` as joint_trajectory_controller reads one: header
-stamp = that start, points every ``point_stride`` sample times over ``horizon`` seconds
-from the newest state on. A new message goes out once the newest state is past the middle
-of the last one, so the controller always holds at least half a horizon ahead of it.
+The motion starts ``start_delay`` after the stamp of the first joint state the node
+receives, on the driver's own time base (sim time, wall time or a robot's clock: no /clock
+needed); before that the reference holds the motion's initial point (r_pd(0) at rest,
+lambda_d(0)), so the controller settles in contact first. Each message is a
+``trajectory_msgs/JointTrajectory`` as joint_trajectory_controller reads one: header
+stamp = the motion's start, points every ``point_stride`` sample times over ``horizon``
+seconds from the newest state on (points before the start have negative time_from_start).
+A new message goes out once the newest state is past the middle of the last one, so the
+controller always holds at least half a horizon ahead of it.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from adaptive_force_control.reference_trajectory import sample_on_grid
 from adaptive_force_control.scenario import SHARED_SCHEMA, TRAJECTORY_NODE, build_trajectory, trajectory_schema
+from adaptive_force_control.trajectory import Reference
 
 from . import interface
 from .node_runtime import StoppableNode, run_node
@@ -50,11 +55,21 @@ class TrajectoryNode(StoppableNode):
     def on_joint_state(self, msg: interface.JointState) -> None:
         stamp = interface.from_stamp(msg.header.stamp)
         if self.start_ns is None:
-            self.start_ns = stamp
-            self.get_logger().info(f"motion starts at the first joint state's stamp, t = {stamp * 1e-9:.6f} s")
+            self.start_ns = stamp + round(self.params["start_delay"] * 1e9)
+            self.get_logger().info(
+                f"first joint state stamped {stamp * 1e-9:.6f} s: the motion starts at {self.start_ns * 1e-9:.6f} s"
+            )
         if self.newest_ns is None or stamp > self.newest_ns:
             self.newest_ns = stamp
         self.publish_due()
+
+    def reference_at(self, t: float) -> Reference:
+        """The trajectory at t after the motion's start; before it, its initial point held at rest."""
+        if t >= 0.0:
+            return self.trajectory.at(t)
+        initial = self.trajectory.at(0.0)
+        rest = np.zeros_like(initial.motion_velocity)
+        return Reference(t, initial.motion, rest, rest, initial.normal_force)
 
     def publish_due(self) -> None:
         """A new horizon once the newest state is past the middle of the last one (none is lost:
@@ -72,8 +87,8 @@ class TrajectoryNode(StoppableNode):
                     f"waiting for {self.params['required_subscribers']} subscriber(s) on {interface.REFERENCE_TOPIC}"
                 )
             return
-        first = max(0, (self.newest_ns - self.start_ns) // self.point_period_ns)
-        chunk = sample_on_grid(self.trajectory.at, self.start_ns, self.point_period_ns, first, self.points)
+        first = (self.newest_ns - self.start_ns) // self.point_period_ns
+        chunk = sample_on_grid(self.reference_at, self.start_ns, self.point_period_ns, first, self.points)
         self.publisher.publish(interface.reference_message(self.constraint_names, self.motion_names, chunk))
         self.published_until = chunk.last_ns
 
