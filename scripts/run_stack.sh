@@ -111,14 +111,14 @@ ros2_run() {
   local package="$1" executable="$2"
   shift 2
   if command -v ros2 >/dev/null 2>&1; then
-    exec env --default-signal=INT ros2 run "$package" "$executable" "$@"
+    exec nice -n "${NODE_NICE:-0}" env --default-signal=INT ros2 run "$package" "$executable" "$@"
   fi
   local prefix
   IFS=: read -r -a prefixes <<< "${AMENT_PREFIX_PATH:-}"
   for prefix in "${prefixes[@]}"; do
     if [ -f "$prefix/share/ament_index/resource_index/packages/$package" ]; then
       if [ -x "$prefix/lib/$package/$executable" ]; then
-        exec env --default-signal=INT "$prefix/lib/$package/$executable" "$@"
+        exec nice -n "${NODE_NICE:-0}" env --default-signal=INT "$prefix/lib/$package/$executable" "$@"
       fi
       echo "error: package '$package' has no executable '$executable' in $prefix/lib/$package" >&2
       exit 1
@@ -193,14 +193,20 @@ echo "starting the nodes ($mode mode, ${planned} s simulated; logs in $out/logs)
 # Simulated time where the simulator publishes /clock; a free-running "driver" publishes none.
 sim_time=true
 [ "$mode" = free_running ] && ! $sim_clock && sim_time=false
-start_node recorder recorder --ros-args -p "output:=$out/run.mcap" -p "use_sim_time:=$sim_time"
+# Free running, the loop comes first: the simulated robot raises its own priority (driver.nice),
+# and the recorder and the trajectory (which publishes a second ahead) yield to the controller.
+background_nice=0
+[ "$mode" = free_running ] && background_nice=5
+NODE_NICE=$background_nice start_node recorder recorder --ros-args -p "output:=$out/run.mcap" \
+  -p "use_sim_time:=$sim_time"
 start_node adaptive_controller adaptive_controller "${params[@]}" -p "use_sim_time:=$sim_time" \
   -p required_command_subscribers:=2 -p required_monitor_subscribers:=1
 # A free-running "robot" presses and settles at the motion's initial point for a second before
 # the motion starts (the reference holds it meanwhile), as one starts a real robot's motion.
 settle=0.0
 [ "$mode" = free_running ] && settle=1.0
-start_node trajectory trajectory "${params[@]}" -p required_subscribers:=2 -p "start_delay:=$settle"
+NODE_NICE=$background_nice start_node trajectory trajectory "${params[@]}" -p required_subscribers:=2 \
+  -p "start_delay:=$settle"
 
 # The graph is ready for the plant once the recorder records every topic published so far.
 wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)

@@ -14,12 +14,8 @@ import subprocess
 import time
 
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.context import Context
-from rclpy.experimental import EventsExecutor
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
+from ros_probe import ProbeNode
 from ros_processes import ROOT, isolated_env, start_module, stop
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
@@ -92,21 +88,18 @@ def test_free_running_driver_is_tracked_close_to_lockstep(tmp_path, lockstep_met
     assert "/diagnostics" in topics
 
 
-class DiagnosticsProbe:
+class DiagnosticsProbe(ProbeNode):
     """Listens in this test process to what an operator would watch: /diagnostics and the commands."""
 
     def __init__(self, domain: int):
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node("diagnostics_probe", context=self.context)
+        super().__init__("diagnostics_probe", domain)
         self.first_state: float | None = None
         self.reports: list[tuple[float, DiagnosticStatus]] = []
         self.commands = 0
         self.node.create_subscription(JointState, "/joint_states", self.on_state, 10)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
         self.node.create_subscription(Float64MultiArray, "/effort_controller/commands", self.on_command, 10)
-        self.executor = EventsExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.start()
 
     def on_state(self, msg: JointState) -> None:
         if self.first_state is None:
@@ -117,17 +110,6 @@ class DiagnosticsProbe:
 
     def on_command(self, msg: Float64MultiArray) -> None:
         self.commands += 1
-
-    def spin_until(self, condition, what: str, timeout: float = 30.0) -> None:
-        deadline = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.mark.parametrize("missing", ["wrench", "reference"])

@@ -11,19 +11,15 @@ import json
 import signal
 import subprocess
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.context import Context
-from rclpy.experimental import EventsExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
+from ros_probe import ProbeNode
 from ros_processes import ROOT, isolated_env, start_module, stop
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -110,13 +106,11 @@ def test_driver_parameters_are_validated(changes, fragment):
 
 
 # --------------------------------------------------------------------------- the process
-class Probe:
+class Probe(ProbeNode):
     """The robot interface's client side in this test process: records what arrives, sends commands."""
 
     def __init__(self, domain: int):
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node("free_running_probe", context=self.context)
+        super().__init__("free_running_probe", domain)
         self.states: list[tuple[int, int, list[float]]] = []  # (arrival time.time_ns(), stamp ns, effort)
         self.wrenches: list[tuple[int, int]] = []
         self.clock: list[int] = []
@@ -128,9 +122,7 @@ class Probe:
         node.create_subscription(Clock, "/clock", lambda m: self.clock.append(stamp_ns(m.clock)), QOS)
         node.create_subscription(JointState, "/plant_sim/ground_truth", self.on_truth, QOS)
         self.commands = node.create_publisher(Float64MultiArray, "/effort_controller/commands", QOS)
-        # ~700 messages a second: the SingleThreadedExecutor falls behind here, the EventsExecutor keeps up
-        self.executor = EventsExecutor(context=self.context)
-        self.executor.add_node(node)
+        self.start()
 
     def on_state(self, msg: JointState) -> None:
         self.states.append((time.time_ns(), stamp_ns(msg.header.stamp), list(msg.effort)))
@@ -151,17 +143,6 @@ class Probe:
                 self.commands.publish(Float64MultiArray(data=command.tolist()))
                 sent += 1
             self.executor.spin_once(timeout_sec=0.0005)
-
-    def spin_until(self, condition: Callable[[], bool], what: str, timeout: float = MATCH_TIMEOUT) -> None:
-        deadline = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 def stamp_ns(stamp) -> int:
@@ -185,7 +166,9 @@ def free_running_plant(
     probe = None
     try:
         probe = Probe(int(env["ROS_DOMAIN_ID"]))
-        probe.spin_until(lambda: len(probe.states) > 0 or plant.poll() is not None, "the first joint state")
+        probe.spin_until(
+            lambda: len(probe.states) > 0 or plant.poll() is not None, "the first joint state", MATCH_TIMEOUT
+        )
         assert plant.poll() is None, log.read_text()
         yield plant, probe, log
     finally:

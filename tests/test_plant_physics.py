@@ -303,3 +303,18 @@ def test_leaving_the_surface_range_raises_workspace_error(scara, semicircle, tru
 def test_invalid_timing_is_rejected(scara, semicircle, true_beta, options):
     with pytest.raises(ValueError):
         make_plant(scara, semicircle, true_beta, -0.1, 0.0, "up", 0.0, **options)
+
+
+@pytest.mark.parametrize("elbow", ["up", "down"])
+def test_a_step_over_several_samples_is_those_samples_in_one_stretch(scara, semicircle, true_beta, elbow):
+    """step(tau, k) with k substeps integrates like k samples of one substep each, and keeps time in samples."""
+    long, short = (
+        make_plant(scara, semicircle, true_beta, -0.1, 0.2, elbow, MU, substeps=substeps) for substeps in (3, 1)
+    )
+    torque = long.torque + np.array([0.3, -0.2])
+    long.step(torque, 3)
+    for _ in range(3):
+        short.step(torque)
+    assert long.samples == short.samples == 3 and long.time == short.time == 3 * SAMPLE_TIME
+    np.testing.assert_allclose(long.q, short.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(long.qd, short.qd, rtol=0, atol=1e-10)
