@@ -164,7 +164,8 @@ def analyse(
     series, contents = series_from_bag(bag)
     t = series["time"]
     sample_time = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-    ended_early = duration is not None and t[-1] < duration - 0.5 * sample_time
+    # (a free-running driver's last sample may fall up to one jittered period before the end)
+    ended_early = duration is not None and t[-1] < duration - 2.0 * sample_time
     metrics = compute_metrics(series, divergence_threshold, float(t[-1]) if ended_early else None)
     metrics.update(
         bag=str(bag),

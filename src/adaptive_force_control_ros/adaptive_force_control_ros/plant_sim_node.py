@@ -56,6 +56,8 @@ PLANT_STOPPED = 3
 CLOCK_REPEAT_PERIOD = 0.1
 #: free-running: plant samples per physics tick; a command takes effect at the first one after its arrival
 COMMAND_GRID = 10
+#: free-running: the ticks start this fraction of a tick before their timer (1 / margin)
+TIMER_PHASE_MARGIN = 10
 #: free-running: a backlog of physics steps longer than this (s) is skipped, not caught up
 MAX_CATCH_UP = 0.05
 #: free-running: wall seconds between two warnings about skipped physics steps
@@ -245,8 +247,8 @@ class FreeRunningDriver:
 
     A steady-clock timer at the physics period follows the wall clock on a grid of physics
     ticks. The plant is integrated up to each tick at which a sensor samples, in stretches
-    of constant torque (the newest command from the first tick after its arrival, or the
-    command-loss action); the sensors due there publish, stamped with that tick's time:
+    of constant torque (the newest command from the first plant sample after its arrival, or
+    the command-loss action); the sensors due there publish, stamped with that tick's time:
     system time at the start plus physics time, or with driver.publish_clock physics time
     from 0 (and /clock with each joint state).
     """
@@ -351,11 +353,14 @@ class FreeRunningDriver:
         self.raise_priority()
         self.running = True
         self.cpu_start = time.process_time()
-        self.epoch_ns = 0 if self.clock_pub else time.time_ns()
-        self.run_started_wall = time.monotonic_ns()
+        # The timer fires at its creation time plus whole periods, never before: with the ticks'
+        # origin a little before that, each callback finds its tick just reached, so a sample is
+        # published at its tick rather than a period later.
+        self.node.create_timer(self.tick_ns * 1e-9, self.on_tick, clock=self.steady)
+        self.run_started_wall = time.monotonic_ns() - self.tick_ns // TIMER_PHASE_MARGIN
+        self.epoch_ns = 0 if self.clock_pub else time.time_ns() - self.tick_ns // TIMER_PHASE_MARGIN
         self.pacer.start(self.run_started_wall)
         self.publish(*self.take(0))
-        self.node.create_timer(self.tick_ns * 1e-9, self.on_tick, clock=self.steady)
 
     def raise_priority(self) -> None:
         """driver.nice: a real robot's control loop has a computer of its own; this one gets the CPU first."""
@@ -387,8 +392,9 @@ class FreeRunningDriver:
         """Integrate up to each sensor sample the wall clock has reached, and publish it.
 
         Between two samples the plant is stepped once per stretch of constant torque: a command
-        takes effect at the first physics tick at or after its arrival, never earlier, and a
-        command loss at the tick its timeout runs out. Ticks with nothing due cost nothing.
+        takes effect at the first plant sample (COMMAND_GRID to a physics tick) at or after its
+        arrival, never earlier, and a command loss when its timeout runs out. A tick with no
+        sample due only takes the commands that have come.
         """
         if not self.running:
             return
