@@ -57,7 +57,9 @@ class StandInDriver(Node):
         self.last_publish = time.monotonic()
 
     def start(self):
-        ready = all(p.get_subscription_count() >= 1 for p in (self.clock, self.states, self.wrench))
+        # joint states: the controller and the trajectory node (whose motion starts at the first one)
+        ready = self.states.get_subscription_count() >= 2
+        ready = ready and all(p.get_subscription_count() >= 1 for p in (self.clock, self.wrench))
         if self.started or not ready or self.count_publishers("/effort_controller/commands") < 1:
             return
         self.started = True
