@@ -21,6 +21,7 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
+from .metrics import spread
 from .reference_trajectory import NS, ReferenceBuffer, SampledTrajectory
 from .trajectory import Reference
 
@@ -226,8 +227,11 @@ class InputPairing(Generic[State, Wrench]):
         values["reference_horizon_s"] = (
             None if end is None or self.newest_state_ns is None else (end - self.newest_state_ns) / NS
         )
-        values.update(_summary("wrench_skew_s", np.array(self._window_skews) / NS))
-        values.update(_summary("interval_s", np.array(self._window_intervals)))
+        for name, series in (
+            ("wrench_skew_s", np.array(self._window_skews) / NS),
+            ("interval_s", np.array(self._window_intervals)),
+        ):
+            values.update({f"{name}.{stat}": value for stat, value in spread(series).items()})
         self._window_skews.clear()
         self._window_intervals.clear()
         missing = self.missing_inputs()
@@ -260,13 +264,3 @@ def _replaced_reasons(window: PairingCounts, wrench_name: str, reference_name: s
         parts.append(f"{window.superseded} replaced by a newer state before they were computed")
     return parts
 
-
-def _summary(name: str, values: np.ndarray) -> dict[str, float | None]:
-    """Median, 99th percentile and maximum of a window's values (None when it is empty)."""
-    if values.size == 0:
-        return {f"{name}.median": None, f"{name}.p99": None, f"{name}.max": None}
-    return {
-        f"{name}.median": float(np.median(values)),
-        f"{name}.p99": float(np.percentile(values, 99)),
-        f"{name}.max": float(np.max(values)),
-    }

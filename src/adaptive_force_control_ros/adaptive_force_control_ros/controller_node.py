@@ -23,6 +23,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from adaptive_force_control.controller import ControllerSignals, Measurement
 from adaptive_force_control.input_pairing import Health, InputPairing, Level
+from adaptive_force_control.metrics import spread
 from adaptive_force_control.reference_trajectory import TrajectoryError
 from adaptive_force_control.scenario import (
     CONTROLLER_NODE,
@@ -243,12 +244,8 @@ class ControllerNode(StoppableNode):
         for kind, count in self.rejected.items():
             values[f"rejected.{kind}"] = count
         for name, window in (("latency_s", self.latencies), ("processing_s", self.processing)):
-            array = np.array(window)
-            for stat, value in (
-                ("median", np.median(array) if array.size else None),
-                ("p99", np.percentile(array, 99) if array.size else None),
-            ):
-                values[f"{name}.{stat}"] = value
+            figures = spread(np.array(window))
+            values.update({f"{name}.{stat}": figures[stat] for stat in ("median", "p99")})
             window.clear()
         level, message = health.level, health.message
         if self.rejected and level is Level.OK:

@@ -33,6 +33,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
+from adaptive_force_control.metrics import spread
 from adaptive_force_control.plant import PlantFaultError, PlantMeasurement
 from adaptive_force_control.scenario import (
     PLANT_NODE,
@@ -230,12 +231,9 @@ class PlantSimNode(StoppableNode):
         stats = {
             "mode": self.params["mode"],
             "samples": len(self.published_wall),
-            "period_median_s": float(np.median(periods)),
-            "period_p99_s": float(np.percentile(periods, 99)),
-            "period_max_s": float(np.max(periods)),
+            **_spread("period", periods),
             "period_std_s": float(np.std(periods)),
-            "latency_median_s": float(np.median(latencies)) if latencies.size else None,
-            "latency_p99_s": float(np.percentile(latencies, 99)) if latencies.size else None,
+            **_spread("latency", latencies, maximum=False),
             "wall_time_s": self.published_wall[-1] - self.published_wall[0],
             "simulated_time_s": (len(self.published_wall) - 1) * self.period_ns * 1e-9,
         }
@@ -571,12 +569,10 @@ class FreeRunningDriver:
 
 
 def _spread(name: str, values: np.ndarray, maximum: bool = True) -> dict[str, float | None]:
-    """Median, p99 (and max) of a series, None where it is empty."""
+    """Median, p99 (and max) of a series as stats_output keys, None where it is empty."""
     keys = ("median", "p99", "max") if maximum else ("median", "p99")
-    if not values.size:
-        return {f"{name}_{key}_s": None for key in keys}
-    figures = {"median": np.median(values), "p99": np.percentile(values, 99), "max": np.max(values)}
-    return {f"{name}_{key}_s": float(figures[key]) for key in keys}
+    figures = spread(values)
+    return {f"{name}_{key}_s": figures[key] for key in keys}
 
 
 def main(argv: list[str] | None = None) -> int:
