@@ -23,7 +23,7 @@ from adaptive_force_control.metrics import compute_metrics, error_metrics
 from adaptive_force_control.reference_trajectory import NS, ReferenceBuffer
 from adaptive_force_control.results_io import write_json, write_series_csv
 
-from .reference_conversion import reference_from_message
+from .reference_conversion import reference_from_message, stamp_ns
 
 #: rcl_interfaces/msg/Log levels at or above which a plant log line explains an early end
 _ERROR_LEVEL = 40
@@ -45,7 +45,7 @@ _SIGNAL_SERIES = (
 
 
 def _stamp_ns(msg: Any) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return stamp_ns(msg.header.stamp)
 
 
 def _columns(names: list[str], prefix: str) -> list[int]:
@@ -120,8 +120,7 @@ def series_from_bag(
 def motion_start_ns(contents: BagContents) -> int:
     """The stamp the motion started at: the first /reference header (else the first sample's stamp)."""
     if contents.references:
-        stamp = contents.references[0].header.stamp
-        return stamp.sec * NS + stamp.nanosec
+        return _stamp_ns(contents.references[0])
     return min(contents.signals)
 
 

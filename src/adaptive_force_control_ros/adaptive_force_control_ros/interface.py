@@ -18,6 +18,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from adaptive_force_control.reference_trajectory import SampledTrajectory
 
+from .reference_conversion import stamp_ns
+
 CLOCK_TOPIC = "/clock"
 JOINT_STATES_TOPIC = "/joint_states"
 WRENCH_TOPIC = "/ft_sensor/wrench"
@@ -45,7 +47,7 @@ def to_stamp(ns: int) -> Time:
 
 
 def from_stamp(stamp: Time) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+    return stamp_ns(stamp)
 
 
 def clock_message(ns: int) -> Clock:

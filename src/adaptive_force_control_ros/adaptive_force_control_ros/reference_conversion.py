@@ -1,7 +1,7 @@
-"""/reference message -> the core's SampledTrajectory, without any ROS import.
+"""Messages -> the core's numbers, without any ROS import: stamps, and /reference -> SampledTrajectory.
 
-It reads the fields of a ``trajectory_msgs/JointTrajectory`` by name, so it takes the
-message as rclpy delivers it and as an MCAP reader decodes it from a bag alike.
+They read message fields by name, so they take a message as rclpy delivers it and as an
+MCAP reader decodes it from a bag alike.
 """
 
 from __future__ import annotations
@@ -15,6 +15,11 @@ from adaptive_force_control.reference_trajectory import NS, SampledTrajectory, T
 
 #: what each point carries, per task coordinate (r_p: r_pd and derivatives; r_f: lambda_d in effort)
 POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")
+
+
+def stamp_ns(stamp: Any) -> int:
+    """A builtin_interfaces Time or Duration in nanoseconds."""
+    return stamp.sec * NS + stamp.nanosec
 
 
 def reference_from_message(
@@ -37,8 +42,8 @@ def reference_from_message(
                 )
     motion = [index[name] for name in motion_names]
     constraint = [index[name] for name in constraint_names]
-    start_ns = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
-    times = tuple(start_ns + p.time_from_start.sec * NS + p.time_from_start.nanosec for p in msg.points)
+    start_ns = stamp_ns(msg.header.stamp)
+    times = tuple(start_ns + stamp_ns(p.time_from_start) for p in msg.points)
     columns = {name: np.array([getattr(p, name) for p in msg.points], dtype=float) for name in POINT_FIELDS}
     return SampledTrajectory(
         start_ns,
