@@ -26,6 +26,7 @@ from .parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, 
 from .plant import ConstrainedPlant, state_on_surface
 from .robot_model import RobotModel
 from .scara import ELBOW_BRANCHES, ScaraRobot
+from .sensor_schedule import COMMAND_LOSS_ACTIONS
 from .surface import ConstraintSurface, Semicircle
 from .task_space import inertia_basis, task_kinematics
 from .trajectory import Harmonics, TaskTrajectory
@@ -110,7 +111,10 @@ PLANT_SCHEMA: dict[str, Spec] = {
         "float", 0.1, minimum=0.0, doc="free_running: wall seconds without a command that count as command loss"
     ),
     "driver.on_command_loss": Spec(
-        "str", "hold", choices=("hold", "zero"), doc="free_running: on command loss hold the last torque or apply zero"
+        "str",
+        "hold",
+        choices=COMMAND_LOSS_ACTIONS,
+        doc="free_running: on command loss hold the last torque or apply zero",
     ),
 }
 

@@ -49,7 +49,8 @@ class TrajectoryNode(StoppableNode):
         # wall-clock timer: publishes what is due once /reference has its subscribers
         self.create_timer(0.02, self.publish_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f"waiting for the first {interface.JOINT_STATES_TOPIC} message: the motion starts at its stamp"
+            f"waiting for the first {interface.JOINT_STATES_TOPIC} message: the motion starts "
+            f"{params['start_delay']} s after its stamp"
         )
 
     def on_joint_state(self, msg: interface.JointState) -> None:
