@@ -329,6 +329,32 @@ def test_command_loss_holds_or_zeroes_the_torque(tmp_path, monkeypatch, action):
     assert stats["state_to_command_latency_median_s"] is not None
 
 
+def test_malformed_commands_are_refused_and_the_robot_goes_on(tmp_path, monkeypatch):
+    """A command of the wrong size or with a NaN is never applied and never ends the driver."""
+    command = press_torque()
+    with free_running_plant(tmp_path, monkeypatch, "stop_time:=30.0", "driver.command_timeout:=5.0") as (
+        plant,
+        probe,
+        log,
+    ):
+        probe.spin_until(lambda: probe.commands.get_subscription_count() >= 1, "the driver's command subscription")
+        probe.spin(0.3, command)
+        first_bad = len(probe.states)
+        for bad in ([1.0, 2.0, 3.0], [], [float("nan"), 1.0], [float("inf"), 0.0]):
+            probe.commands.publish(Float64MultiArray(data=bad))
+            probe.spin(0.1)
+        probe.spin(0.2)
+        assert plant.poll() is None, log.read_text()
+        assert stop(plant) == [0]
+    after_bad = probe.states[first_bad + 2 :]
+    assert len(after_bad) > 50
+    assert all(effort == command.tolist() for _, _, effort in after_bad)
+    text = log.read_text()
+    assert "refused a command with 3 torques, expected 2" in text
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    assert stats["commands_rejected"] == 4 and stats["commands"] == len(probe.sent)
+
+
 def test_bad_driver_parameter_ends_the_node_naming_the_key(tmp_path):
     log = tmp_path / "plant_sim.log"
     arguments = ["--ros-args", "--params-file", str(BASELINE), "-p", "mode:=free_running"]

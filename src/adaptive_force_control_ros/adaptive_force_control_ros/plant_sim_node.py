@@ -61,7 +61,7 @@ COMMAND_GRID = 10
 TIMER_PHASE_MARGIN = 10
 #: free-running: a backlog of physics steps longer than this (s) is skipped, not caught up
 MAX_CATCH_UP = 0.05
-#: free-running: wall seconds between two warnings about skipped physics steps
+#: free-running: wall seconds between two warnings about skipped physics steps, or refused commands
 SKIP_WARNING_PERIOD = 1.0
 #: free-running: the plant's true task coordinates, normal force and applied torque (relative name)
 GROUND_TRUTH_TOPIC = "~/ground_truth"
@@ -259,8 +259,8 @@ class FreeRunningDriver:
         self.surface = build_surface(params)
         rate = params["driver.physics_rate"]
         self.tick_ns = rate_period_ns(rate)
-        # the plant's own sample is the physics step; the controller's sample_time plays no part here
-        # the plant's own sample: a fine grid on which commands take effect (the physics ticks pace the sensors)
+        # the plant's own sample: a fine grid on which commands take effect (the physics ticks pace the
+        # sensors); the controller's sample_time plays no part here
         self.plant = build_plant({**params, "sample_time": 1.0 / (rate * COMMAND_GRID)}, self.model, self.surface)
         self.joints = params["joints"]
         self.motion_names = params["task.motion_coordinates"]
@@ -305,7 +305,8 @@ class FreeRunningDriver:
         self.started_wall = time.monotonic_ns()
         self.running = False
         self.last_progress = -np.inf
-        self.counts = {"states": 0, "wrenches": 0, "commands": 0, "integration_steps": 0}
+        self.counts = {"states": 0, "wrenches": 0, "commands": 0, "commands_rejected": 0, "integration_steps": 0}
+        self.last_rejection_warning = -np.inf
         self.pending_commands: deque[tuple[int, np.ndarray]] = deque()
         self.held: deque[tuple[int, bool, bool, PlantMeasurement]] = deque()  # computed ahead of their tick
         self.skipped_since_warning = 0
@@ -374,17 +375,27 @@ class FreeRunningDriver:
 
     # ----------------------------------------------------------------------- the loop
     def on_command(self, msg: Float64MultiArray) -> None:
+        """A command, applied from the first plant sample at or after now; a malformed one is refused
+        (counted and logged; the robot goes on with what it applies), as a driver's safety layer does."""
         torque = np.array(msg.data, dtype=float)
+        problem = None
         if torque.shape != (len(self.joints),):
-            self.node.request_exit(
-                1, f"command has {len(msg.data)} torques, expected {len(self.joints)} ({self.joints})"
-            )
-            return
+            problem = f"{len(msg.data)} torques, expected {len(self.joints)} ({self.joints})"
+        elif not np.all(np.isfinite(torque)):
+            problem = f"a torque that is not finite ({torque.tolist()})"
         now = time.monotonic_ns()
+        if problem is not None:
+            self.counts["commands_rejected"] += 1
+            if (now - self.last_rejection_warning) * 1e-9 >= SKIP_WARNING_PERIOD:
+                self.last_rejection_warning = now
+                self.logger.warning(
+                    f"refused a command with {problem} ({self.counts['commands_rejected']} refused in all)"
+                )
+            return
         self.counts["commands"] += 1
         if self.keep_stats and self.running:
             self.command_walls.append(now)
-        self.pending_commands.append((now, torque))  # applied from the first physics tick at or after now
+        self.pending_commands.append((now, torque))
 
     def on_tick(self) -> None:
         """Integrate up to each sensor sample the wall clock has reached, and publish it.
