@@ -10,6 +10,10 @@ gives none, as in-process and in lockstep):
 Since T_k is known only when sample k + 1 arrives, the rates of sample k are kept and
 integrated at the start of step k + 1: with T_k = T the numbers are those of an update at
 the end of step k. A missed sample therefore integrates over 2 T instead of dropping T.
+Guarded adaptation: after each Euler step the adapted estimates are projected onto their
+configured boxes (the Gamma^-1-weighted projection, for diagonal Gamma the componentwise
+clip; infinite bounds leave the paper's gradient law exactly as it is); adaptation can be
+frozen and the estimates reset between samples.
 K_f never has to be inverted: the only K_f^-1 in the law sits in the known block of
 H z_v and multiplies K_f lambda_d, giving (I + G_f) lambda_d. K_f = 0 therefore is the
 limit law (38)-(39) (with the friction term B_hat lambda kept when friction is compensated).
@@ -63,6 +67,56 @@ class ControllerGains:
     tracking_gain: np.ndarray  # K_s (n)
     parameter_adaptation_gain: np.ndarray  # Gamma_beta (k)
     friction_adaptation_gain: np.ndarray  # Gamma_mu (m)
+
+
+@dataclass(frozen=True)
+class EstimateBounds:
+    """The box [lower, upper] onto which an estimate is projected after each step of (23) or (24)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+#: the adaptation law: the paper's gradient law, which propagates no covariance
+ESTIMATOR_LAW = "gradient (23)-(24)"
+
+
+@dataclass(frozen=True)
+class EstimatorState:
+    """The estimator at the current sample boundary, for /diagnostics.
+
+    Bounds are -inf / inf where none is configured; "at a bound" and the clip counts cover
+    adapted components only (beta_E, and mu_hat when friction_compensation = estimated).
+    """
+
+    law: str  # ESTIMATOR_LAW: no covariance, the state is the estimates themselves
+    parameter_estimate: np.ndarray  # beta_hat the next sample's torque uses (before its own Euler step)
+    friction_estimate: np.ndarray  # mu_hat
+    estimated_parameters: np.ndarray  # beta_E mask; the others (beta_R) are never adapted or projected
+    friction_estimated: bool  # mu_hat adapted by (24)
+    parameter_bounds: EstimateBounds
+    friction_bounds: EstimateBounds
+    parameter_at_lower: np.ndarray  # adapted beta_hat components sitting on their lower bound
+    parameter_at_upper: np.ndarray
+    friction_at_lower: np.ndarray
+    friction_at_upper: np.ndarray
+    parameter_clip_count: np.ndarray  # Euler steps at which the projection moved each beta_hat component
+    friction_clip_count: np.ndarray  # the same for mu_hat
+    adaptation: bool  # configured: false is the non-adaptive law (estimates held from the start)
+    frozen: bool  # held at run time by freeze_adaptation
+
+
+def project_onto_bounds(
+    estimate: np.ndarray, bounds: EstimateBounds, adapted: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gamma^-1-weighted projection of an Euler step of (23)-(24) onto the box, and which components it moved.
+
+    With diagonal Gamma the weighted distance sum_i (x_i - y_i)^2 / gamma_i separates by
+    component, so the box's nearest point is the componentwise clip, whatever the gains.
+    Components not adapted are returned untouched.
+    """
+    moved = adapted & ((estimate < bounds.lower) | (estimate > bounds.upper))
+    return np.where(moved, np.clip(estimate, bounds.lower, bounds.upper), estimate), moved
 
 
 @dataclass(frozen=True)
@@ -138,7 +192,10 @@ class AdaptiveForceMotionController:
         sign_at_rest: SignAtRest = SignAtRest.ZERO,
         slip_deadband: float = 0.0,
         min_singular_value: float = 1e-6,
+        parameter_bounds: EstimateBounds | None = None,
+        friction_bounds: EstimateBounds | None = None,
     ):
+        """``parameter_bounds``, ``friction_bounds``: boxes for beta_hat and mu_hat (None: no projection)."""
         self.model = model
         self.surface = surface
         self.gains = gains
@@ -155,6 +212,13 @@ class AdaptiveForceMotionController:
         self.min_singular_value = min_singular_value
         self.parameter_estimate = np.asarray(parameter_estimate, dtype=float).copy()
         self.friction_estimate = np.asarray(friction_estimate, dtype=float).copy()
+        self._initial_parameter_estimate = self.parameter_estimate.copy()
+        self._initial_friction_estimate = self.friction_estimate.copy()
+        self.parameter_bounds = parameter_bounds
+        self.friction_bounds = friction_bounds
+        self._parameter_clip_count = np.zeros(k, dtype=int)
+        self._friction_clip_count = np.zeros(self.m, dtype=int)
+        self._frozen = False
         self.force_error_integral = np.zeros(self.m)
         self._last_slip = np.zeros(surface.motion_count)
         #: rates of the last computed sample, integrated over the interval to the next one
@@ -254,15 +318,88 @@ class AdaptiveForceMotionController:
             return force_error, beta_rate, None
         return force_error, beta_rate, -self.gains.friction_adaptation_gain * (y_mu.T @ s)
 
+    def freeze_adaptation(self, frozen: bool) -> None:
+        """Hold beta_hat and mu_hat (true) or let (23)-(24) run again (false), from the next sample on.
+
+        The force integral of (18) keeps integrating while frozen: it is the control law's
+        state, not an estimate.
+        """
+        self._frozen = bool(frozen)
+
+    def reset_estimates(self) -> None:
+        """beta_hat and mu_hat back to their configured initial values for the next sample.
+
+        The last sample's adaptation rates are dropped, so nothing from before the reset is
+        integrated into the new estimates; its force error still enters the force integral.
+        """
+        self.parameter_estimate = self._initial_parameter_estimate.copy()
+        self.friction_estimate = self._initial_friction_estimate.copy()
+        if self._pending_rates is not None:
+            self._pending_rates = (self._pending_rates[0], None, None)
+
+    def discard_pending_rates(self) -> None:
+        """Drop the last sample's rates (force error and (23)-(24)), e.g. when control stops.
+
+        The next sample then integrates nothing: neither the force integral nor the
+        estimates change over the gap.
+        """
+        self._pending_rates = None
+
+    def estimator_state(self) -> EstimatorState:
+        """The estimates, their bounds and the projection's activity, at this sample boundary."""
+        friction_estimated = self.adaptation and self.friction_compensation is FrictionCompensation.ESTIMATED
+        parameter_bounds = self._bounds_or_unbounded(self.parameter_bounds, len(self.parameter_estimate))
+        friction_bounds = self._bounds_or_unbounded(self.friction_bounds, self.m)
+        parameters_adapted = self.estimated_parameters & self.adaptation
+        friction_adapted = np.full(self.m, friction_estimated)
+        return EstimatorState(
+            law=ESTIMATOR_LAW,
+            parameter_estimate=self.parameter_estimate.copy(),
+            friction_estimate=self.friction_estimate.copy(),
+            estimated_parameters=self.estimated_parameters.copy(),
+            friction_estimated=friction_estimated,
+            parameter_bounds=parameter_bounds,
+            friction_bounds=friction_bounds,
+            parameter_at_lower=parameters_adapted & (self.parameter_estimate <= parameter_bounds.lower),
+            parameter_at_upper=parameters_adapted & (self.parameter_estimate >= parameter_bounds.upper),
+            friction_at_lower=friction_adapted & (self.friction_estimate <= friction_bounds.lower),
+            friction_at_upper=friction_adapted & (self.friction_estimate >= friction_bounds.upper),
+            parameter_clip_count=self._parameter_clip_count.copy(),
+            friction_clip_count=self._friction_clip_count.copy(),
+            adaptation=self.adaptation,
+            frozen=self._frozen,
+        )
+
+    @staticmethod
+    def _bounds_or_unbounded(bounds: EstimateBounds | None, size: int) -> EstimateBounds:
+        if bounds is None:
+            return EstimateBounds(np.full(size, -np.inf), np.full(size, np.inf))
+        return EstimateBounds(np.array(bounds.lower, dtype=float), np.array(bounds.upper, dtype=float))
+
     def _integrate(self, interval: float) -> None:
-        """Forward Euler of the last sample's rates over ``interval``: (18)'s integral, (23), (24)."""
+        """Forward Euler of the last sample's rates over ``interval``: (18)'s integral, (23), (24).
+
+        Each estimate's step is projected onto its box; frozen, only the integral advances.
+        """
         force_error, beta_rate, mu_rate = self._pending_rates
         self._pending_rates = None
         self.force_error_integral = self.force_error_integral + interval * force_error
+        if self._frozen:
+            return
         if beta_rate is not None:
             self.parameter_estimate = self.parameter_estimate + interval * beta_rate
+            if self.parameter_bounds is not None:
+                self.parameter_estimate, moved = project_onto_bounds(
+                    self.parameter_estimate, self.parameter_bounds, self.estimated_parameters
+                )
+                self._parameter_clip_count += moved
         if mu_rate is not None:
             self.friction_estimate = self.friction_estimate + interval * mu_rate
+            if self.friction_bounds is not None:
+                self.friction_estimate, moved = project_onto_bounds(
+                    self.friction_estimate, self.friction_bounds, np.ones(self.m, dtype=bool)
+                )
+                self._friction_clip_count += moved
 
     def _slip(self, motion_velocity: np.ndarray) -> np.ndarray:
         slip = slip_direction(motion_velocity, self.slip_deadband)
