@@ -19,6 +19,7 @@ import numpy as np
 from .controller import (
     AdaptiveForceMotionController,
     ControllerGains,
+    EstimateBounds,
     FrictionCompensation,
     SignAtRest,
 )
@@ -129,6 +130,14 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     "initial_parameters": Spec("float[]", [0.18, 0.18, 1.8], doc="beta_hat(0)"),
     "estimated_parameters": Spec("bool[]", [True, True, True], doc="beta_E mask; the others are known (beta_R)"),
     "initial_friction": Spec("float[]", [0.0], doc="mu_hat(0)"),
+    "parameter_lower_bound": Spec(
+        "float[]", [-math.inf] * 3, doc="beta_hat projected onto [lower, upper] after each step of (23); -.inf: none"
+    ),
+    "parameter_upper_bound": Spec("float[]", [math.inf] * 3, doc="upper bounds of beta_hat; .inf: none"),
+    "friction_lower_bound": Spec(
+        "float[]", [-math.inf], doc="mu_hat projected onto [lower, upper] after each step of (24); -.inf: none"
+    ),
+    "friction_upper_bound": Spec("float[]", [math.inf], doc="upper bounds of mu_hat, >= 0; .inf: none"),
     "adaptation": Spec("bool", True, doc="false: estimates stay at their initial values"),
     "friction_compensation": Spec("str", "estimated", choices=tuple(v.value for v in FrictionCompensation)),
     "known_friction": Spec("float[]", [0.2], minimum=0.0, doc="mu used when friction_compensation = known"),
@@ -280,6 +289,12 @@ def build_controller(
         sign_at_rest=SignAtRest(params["sign_at_rest"]),
         slip_deadband=params["slip_deadband"],
         min_singular_value=params["min_jacobian_singular_value"],
+        parameter_bounds=EstimateBounds(
+            np.array(params["parameter_lower_bound"]), np.array(params["parameter_upper_bound"])
+        ),
+        friction_bounds=EstimateBounds(
+            np.array(params["friction_lower_bound"]), np.array(params["friction_upper_bound"])
+        ),
     )
 
 
@@ -287,6 +302,23 @@ def _check_lengths(section: str, params: dict[str, Any], expected: dict[str, int
     for name, length in expected.items():
         if len(params[name]) != length:
             raise ConfigError(f"{section}.{name}: expected {length} values, got {len(params[name])}")
+
+
+def _check_bounds(node: str, params: dict[str, Any], quantity: str, initial: str) -> None:
+    """The box of one estimate: no NaN, lower <= upper, the initial estimate inside it."""
+    lower_name, upper_name = f"{quantity}_lower_bound", f"{quantity}_upper_bound"
+    lower, upper = params[lower_name], params[upper_name]
+    for name, values in ((lower_name, lower), (upper_name, upper)):
+        if any(math.isnan(value) for value in values):
+            raise ConfigError(f"{node}.{name}: a bound cannot be NaN (write -.inf or .inf for none), got {values}")
+    for i, (low, high, start) in enumerate(zip(lower, upper, params[initial], strict=True)):
+        if low > high:
+            raise ConfigError(f"{node}.{lower_name}: entry {i} ({low!r}) is above {upper_name} ({high!r})")
+        if not low <= start <= high:
+            raise ConfigError(
+                f"{node}.{initial}: entry {i} ({start!r}) lies outside [{lower_name}, {upper_name}] = "
+                f"[{low!r}, {high!r}]: the projection needs the initial estimate inside its bounds"
+            )
 
 
 def check_node_parameters(node: str, params: dict[str, Any]) -> None:
@@ -342,8 +374,19 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 "estimated_parameters": k,
                 "initial_friction": m,
                 "known_friction": m,
+                "parameter_lower_bound": k,
+                "parameter_upper_bound": k,
+                "friction_lower_bound": m,
+                "friction_upper_bound": m,
             },
         )
+        _check_bounds(node, params, "parameter", "initial_parameters")
+        _check_bounds(node, params, "friction", "initial_friction")
+        if min(params["friction_upper_bound"]) < 0.0:
+            raise ConfigError(
+                f"{node}.friction_upper_bound: must be >= 0 (a friction coefficient is not negative), "
+                f"got {params['friction_upper_bound']}"
+            )
         for name in ("motion_error_gain", "position_gain", "tracking_gain"):
             if min(params[name]) <= 0.0:
                 raise ConfigError(f"{node}.{name}: must be positive (s.p.d.), got {params[name]}")
