@@ -44,6 +44,8 @@ def _check(path: str, spec: Spec, value: Any) -> Any:
     for item in items:
         if scalar_kind == "float" and not _is_float(item):
             hint = " (write 1.0, not 1: ROS 2 parameters are strictly typed)" if isinstance(item, int) else ""
+            if isinstance(item, str) and item.strip().lstrip("+-").lower() in ("inf", "infinity"):
+                hint = " (YAML spells infinity .inf and -.inf)"
             raise ConfigError(f"{path}: expected a float, got {item!r}{hint}")
         if scalar_kind == "int" and (not isinstance(item, int) or isinstance(item, bool)):
             raise ConfigError(f"{path}: expected an integer, got {item!r}")
