@@ -90,7 +90,7 @@ class EstimatorState:
     """
 
     law: str  # ESTIMATOR_LAW: no covariance, the state is the estimates themselves
-    parameter_estimate: np.ndarray  # beta_hat the next sample's torque uses (before its own Euler step)
+    parameter_estimate: np.ndarray  # beta_hat now; the next sample first adds the pending Euler step, if any
     friction_estimate: np.ndarray  # mu_hat
     estimated_parameters: np.ndarray  # beta_E mask; the others (beta_R) are never adapted or projected
     friction_estimated: bool  # mu_hat adapted by (24)
