@@ -124,6 +124,7 @@ class ControllerSignals:
     """The controller's internal state at one sample, for logging."""
 
     normal_force: np.ndarray  # lambda, from the measured force
+    constraint: np.ndarray  # r_f: 0 on the surface
     force_error: np.ndarray  # e_f = lambda - lambda_d
     force_error_integral: np.ndarray  # int e_f
     motion: np.ndarray  # r_p
@@ -291,6 +292,7 @@ class AdaptiveForceMotionController:
         )
         signals = ControllerSignals(
             normal_force=normal_force,
+            constraint=kin.r[:m].copy(),
             force_error=force_error,
             force_error_integral=self.force_error_integral.copy(),
             motion=kin.motion.copy(),

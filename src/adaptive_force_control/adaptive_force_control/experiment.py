@@ -16,9 +16,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controller import Measurement
+from .controller import AdaptiveForceMotionController, ControlOutput, Measurement
 from .plant import PlantFaultError
-from .scenario import Scenario, build_controller, build_model, build_plant, build_surface, build_trajectory
+from .safety import SafetySupervisor, SupervisedTorque
+from .scenario import (
+    Scenario,
+    build_controller,
+    build_model,
+    build_plant,
+    build_safety_limits,
+    build_surface,
+    build_trajectory,
+    safe_torque,
+)
 from .task_space import SingularJacobianError
 
 #: per-sample columns: name -> number of entries is taken from the data
@@ -79,7 +89,9 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
     model = build_model(scenario.plant)
     surface = build_surface(scenario.plant)
     plant = build_plant(scenario.plant, model, surface)
-    controller = build_controller(scenario.controller, model, surface)
+    params = scenario.controller
+    controller = build_controller(params, model, surface)
+    supervisor = SafetySupervisor(build_safety_limits(params))
     trajectory = build_trajectory(scenario.trajectory)
     steps = round(scenario.duration / scenario.sample_time)
     rows: dict[str, list] = {name: [] for name in SERIES_ORDER}
@@ -92,11 +104,18 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
                 Measurement(measured.position, measured.velocity, measured.contact_force), reference
             )
             signals = output.signals
+            command = supervise(
+                supervisor,
+                controller,
+                output,
+                safe_torque(params, model, measured.position, signals.parameter_estimate),
+                scenario.sample_time,
+            )
             row = {
                 "time": measured.time,
                 "q": measured.position,
                 "qd": measured.velocity,
-                "torque": output.torque,
+                "torque": command.torque,
                 "motion": signals.motion,
                 "motion_velocity": signals.motion_velocity,
                 "motion_reference": reference.motion,
@@ -116,7 +135,7 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
             if progress is not None:
                 progress(measured.time, scenario.duration)
             if k < steps:
-                plant.step(output.torque)
+                plant.step(command.torque)
         except (PlantFaultError, SingularJacobianError) as fault:
             termination = type(fault).__name__
             message = str(fault)
@@ -124,6 +143,26 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
             break
     series = {name: np.array(values, dtype=float) for name, values in rows.items()}
     return RunResult(scenario.name, series, termination, message, fault_time, list(plant.reversals))
+
+
+def supervise(
+    supervisor: SafetySupervisor,
+    controller: AdaptiveForceMotionController,
+    output: ControlOutput,
+    safe: np.ndarray,
+    interval: float,
+    faults: list[tuple[str, str]] | None = None,
+) -> SupervisedTorque:
+    """The supervised command of one computed sample (safety.py's rule); the controller's
+    integrators do not take this sample while it is not controlling."""
+    found = list(faults or [])
+    contact = supervisor.contact_fault(output.signals.normal_force, output.signals.constraint)
+    if contact is not None:
+        found.append(contact)
+    command = supervisor.supervise(output.torque, found, safe, interval)
+    if not command.controlling:
+        controller.discard_pending_rates()
+    return command
 
 
 def _run_quietly_or_not(scenario: Scenario, quiet: bool) -> RunResult:

@@ -59,6 +59,7 @@ class PairingCounts:
     no_reference: int = 0  # replaced while no reference covered its stamp
     superseded: int = 0  # replaced although paired (not computed in time)
     stale: int = 0  # stamped at or before the last computed state
+    answered_unpaired: int = 0  # taken unpaired (answered by the caller's safe state)
     wrenches: int = 0
     references: int = 0
     intervals_clipped: int = 0
@@ -137,6 +138,16 @@ class InputPairing(Generic[State, Wrench]):
     # ------------------------------------------------------------------ the rule
     def pending_stamp(self) -> int | None:
         return None if self._pending is None else self._pending[0]
+
+    def take_pending(self) -> tuple[int, State] | None:
+        """The pending state, taken without its inputs (the caller answers it otherwise): it is then
+        the last computed one, so it is never computed again."""
+        if self._pending is None:
+            return None
+        taken, self._pending = self._pending, None
+        self.last_computed_ns = taken[0]
+        self.counts.answered_unpaired += 1
+        return taken
 
     def next_sample(self) -> PairedSample[State, Wrench] | None:
         """The pending state with its inputs, once they are all here (it is then no longer pending)."""
@@ -263,4 +274,3 @@ def _replaced_reasons(window: PairingCounts, wrench_name: str, reference_name: s
     if window.superseded:
         parts.append(f"{window.superseded} replaced by a newer state before they were computed")
     return parts
-

@@ -22,10 +22,13 @@ from .controller import (
     EstimateBounds,
     FrictionCompensation,
     SignAtRest,
+    project_onto_bounds,
 )
+from .input_validation import InputLimits
 from .parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
 from .plant import ConstrainedPlant, state_on_surface
 from .robot_model import RobotModel
+from .safety import SafeTorque, SafetyLimits, TorqueLimitAction
 from .scara import ELBOW_BRANCHES, ScaraRobot
 from .sensor_schedule import COMMAND_LOSS_ACTIONS
 from .surface import ConstraintSurface, Semicircle
@@ -71,6 +74,9 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "initial_normal_force": Spec("float[]", [0.0], doc="preload lambda held by the torque before t = 0 (N)"),
     "unilateral_contact": Spec("bool", True, doc="stop the run if the surface would have to pull"),
     "min_jacobian_singular_value": Spec("float", 1e-3, minimum=0.0),
+    "effort_limits": Spec(
+        "float[]", [100.0, 100.0], minimum=0.0, doc="ROS: per-joint torque a command may ask for (N m); beyond: refused"
+    ),
     # ROS node only (the in-process runner ignores these):
     "mode": Spec(
         "str",
@@ -160,7 +166,77 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
         doc="ROS: (18), (23)-(24) integrate over the measured interval between computed samples, at most this (s)",
     ),
     "diagnostics_period": Spec("float", 0.25, minimum=0.01, doc="ROS: wall seconds between /diagnostics reports"),
+    "state_queue_depth": Spec(
+        "int", 10, minimum=1, doc="ROS: /joint_states queue; every message is validated, only the newest computed"
+    ),
+    # safety (both runners): limits on the command, contact checks, the safe state
+    "limits.torque": Spec("float[]", [50.0, 50.0], minimum=0.0, doc="per-joint torque limit (N m)"),
+    "limits.torque_action": Spec(
+        "str",
+        "saturate",
+        choices=tuple(v.value for v in TorqueLimitAction),
+        doc="a torque beyond the limit: saturate (and count) or stop (safe state)",
+    ),
+    "limits.torque_rate": Spec("float[]", [0.0, 0.0], minimum=0.0, doc="per-joint torque rate limit (N m/s); 0: none"),
+    "limits.contact_force": Spec("float", 100.0, minimum=0.0, doc="largest |lambda| before the safe state (N)"),
+    "limits.contact_threshold": Spec(
+        "float", 1.0, minimum=0.0, doc="lambda <= -this establishes contact; after that lambda >= 0 is contact loss (N)"
+    ),
+    "limits.constraint_tolerance": Spec("float", 0.01, minimum=0.0, doc="largest |r_f| off the surface (m)"),
+    "safety.safe_torque": Spec(
+        "str",
+        "zero",
+        choices=tuple(v.value for v in SafeTorque),
+        doc="the safe state's torque: zero, or gravity (held with the estimated parameters)",
+    ),
+    "safety.resume_samples": Spec(
+        "int", 10, minimum=1, doc="consecutive fault-free samples before control resumes from the safe state"
+    ),
+    # ROS node only: watchdogs on the inputs (ages on the node's clock; 0: off)
+    "watchdog.state_age": Spec("float", 0.05, minimum=0.0, doc="ROS: safe state when no joint state for this long (s)"),
+    "watchdog.wrench_age": Spec("float", 0.05, minimum=0.0, doc="ROS: safe state when no wrench for this long (s)"),
+    "watchdog.reference_age": Spec(
+        "float",
+        0.75,
+        minimum=0.0,
+        doc="ROS: safe state when no /reference for this long (s; the trajectory node sends one each half horizon)",
+    ),
+    # ROS node only: what a plausible input is (validation before anything reaches the core)
+    "validation.max_joint_position": Spec("float", 10.0, minimum=0.0, doc="ROS: largest plausible |q| (rad)"),
+    "validation.max_joint_speed": Spec(
+        "float", 10.0, minimum=0.0, doc="ROS: largest plausible |dq/dt| (rad/s); bounds q's change between states too"
+    ),
+    "validation.max_force": Spec("float", 1000.0, minimum=0.0, doc="ROS: the force sensor's range |F| (N)"),
+    "validation.max_stamp_lead": Spec(
+        "float", 0.05, minimum=0.0, doc="ROS: refuse inputs stamped this far ahead of the node's clock (s); 0: off"
+    ),
+    "validation.max_stamp_age": Spec(
+        "float", 1.0, minimum=0.0, doc="ROS: refuse inputs stamped this far behind the node's clock (s); 0: off"
+    ),
 }
+
+#: controller parameters that take effect when set at run time (the others need a restart)
+RUNTIME_PARAMETERS = frozenset(
+    {
+        "force_gain",
+        "force_feedback_gain",
+        "motion_error_gain",
+        "position_gain",
+        "tracking_gain",
+        "parameter_adaptation_gain",
+        "friction_adaptation_gain",
+        "adaptation",
+        "sign_at_rest",
+        "slip_deadband",
+        "wrench_skew",
+        "max_sample_interval",
+        "parameter_lower_bound",
+        "parameter_upper_bound",
+        "friction_lower_bound",
+        "friction_upper_bound",
+        *(name for name in CONTROLLER_SCHEMA if name.split(".")[0] in ("limits", "safety", "watchdog", "validation")),
+    }
+)
 
 EXPERIMENT_SCHEMA: dict[str, Spec] = {
     "duration": Spec("float", 10.0, minimum=1e-9, doc="simulated time (s)"),
@@ -262,10 +338,8 @@ def build_plant(params: dict[str, Any], model: RobotModel, surface: ConstraintSu
     )
 
 
-def build_controller(
-    params: dict[str, Any], model: RobotModel, surface: ConstraintSurface
-) -> AdaptiveForceMotionController:
-    gains = ControllerGains(
+def build_gains(params: dict[str, Any]) -> ControllerGains:
+    return ControllerGains(
         force_gain=np.array(params["force_gain"]),
         force_feedback_gain=np.array(params["force_feedback_gain"]),
         motion_error_gain=np.array(params["motion_error_gain"]),
@@ -274,6 +348,66 @@ def build_controller(
         parameter_adaptation_gain=np.array(params["parameter_adaptation_gain"]),
         friction_adaptation_gain=np.array(params["friction_adaptation_gain"]),
     )
+
+
+def build_safety_limits(params: dict[str, Any]) -> SafetyLimits:
+    return SafetyLimits(
+        torque=np.array(params["limits.torque"]),
+        torque_action=TorqueLimitAction(params["limits.torque_action"]),
+        torque_rate=np.array(params["limits.torque_rate"]),
+        contact_force=params["limits.contact_force"],
+        contact_threshold=params["limits.contact_threshold"],
+        constraint_tolerance=params["limits.constraint_tolerance"],
+        resume_samples=params["safety.resume_samples"],
+    )
+
+
+def build_input_limits(params: dict[str, Any]) -> InputLimits:
+    return InputLimits(
+        max_joint_position=params["validation.max_joint_position"],
+        max_joint_speed=params["validation.max_joint_speed"],
+        max_force=params["validation.max_force"],
+        max_stamp_lead=params["validation.max_stamp_lead"],
+        max_stamp_age=params["validation.max_stamp_age"],
+    )
+
+
+def safe_torque(params: dict[str, Any], model: RobotModel, q: np.ndarray, parameter_estimate: np.ndarray) -> np.ndarray:
+    """The safe state's torque: zero, or g(q) of (1) with the estimated parameters."""
+    if SafeTorque(params["safety.safe_torque"]) is SafeTorque.GRAVITY:
+        return model.gravity(q, parameter_estimate)
+    return np.zeros(model.dof)
+
+
+def apply_runtime_settings(controller: AdaptiveForceMotionController, params: dict[str, Any]) -> None:
+    """The RUNTIME_PARAMETERS that live in the controller, from validated ``params`` (between samples)."""
+    controller.gains = build_gains(params)
+    controller.adaptation = params["adaptation"]
+    controller.sign_at_rest = SignAtRest(params["sign_at_rest"])
+    controller.slip_deadband = params["slip_deadband"]
+    controller.parameter_bounds, controller.friction_bounds = build_estimate_bounds(params)
+    # new bounds hold from now on: the estimates are projected onto them at once
+    controller.parameter_estimate = project_onto_bounds(
+        controller.parameter_estimate, controller.parameter_bounds, controller.estimated_parameters
+    )[0]
+    controller.friction_estimate = project_onto_bounds(
+        controller.friction_estimate, controller.friction_bounds, np.ones(controller.m, dtype=bool)
+    )[0]
+
+
+def build_estimate_bounds(params: dict[str, Any]) -> tuple[EstimateBounds, EstimateBounds]:
+    """The boxes beta_hat and mu_hat are projected onto."""
+    return (
+        EstimateBounds(np.array(params["parameter_lower_bound"]), np.array(params["parameter_upper_bound"])),
+        EstimateBounds(np.array(params["friction_lower_bound"]), np.array(params["friction_upper_bound"])),
+    )
+
+
+def build_controller(
+    params: dict[str, Any], model: RobotModel, surface: ConstraintSurface
+) -> AdaptiveForceMotionController:
+    gains = build_gains(params)
+    parameter_bounds, friction_bounds = build_estimate_bounds(params)
     compensation = FrictionCompensation(params["friction_compensation"])
     friction = params["known_friction"] if compensation is FrictionCompensation.KNOWN else params["initial_friction"]
     return AdaptiveForceMotionController(
@@ -289,12 +423,8 @@ def build_controller(
         sign_at_rest=SignAtRest(params["sign_at_rest"]),
         slip_deadband=params["slip_deadband"],
         min_singular_value=params["min_jacobian_singular_value"],
-        parameter_bounds=EstimateBounds(
-            np.array(params["parameter_lower_bound"]), np.array(params["parameter_upper_bound"])
-        ),
-        friction_bounds=EstimateBounds(
-            np.array(params["friction_lower_bound"]), np.array(params["friction_upper_bound"])
-        ),
+        parameter_bounds=parameter_bounds,
+        friction_bounds=friction_bounds,
     )
 
 
@@ -339,6 +469,7 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 "initial_motion": n - m,
                 "initial_motion_velocity": n - m,
                 "initial_normal_force": m,
+                "effort_limits": n,
             },
         )
         # the free-running driver's rates and jitter (checked in every mode: they are values of the file)
@@ -387,6 +518,7 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 f"{node}.friction_upper_bound: must be >= 0 (a friction coefficient is not negative), "
                 f"got {params['friction_upper_bound']}"
             )
+        _check_lengths(node, params, {"limits.torque": n, "limits.torque_rate": n})
         for name in ("motion_error_gain", "position_gain", "tracking_gain"):
             if min(params[name]) <= 0.0:
                 raise ConfigError(f"{node}.{name}: must be positive (s.p.d.), got {params[name]}")

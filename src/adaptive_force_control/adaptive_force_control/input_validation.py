@@ -1,0 +1,159 @@
+"""Validation of every input before it reaches the controller or the plant (ROS-free).
+
+Each check returns the usable numbers or raises ``RejectedInputError(kind, reason)``: the
+kind is the counter a node reports on /diagnostics, the reason the sentence it logs.
+A rejected message is never acted on; it costs at most its own sample.
+
+The checks read plain fields (names, arrays, stamps), so they serve messages as rclpy
+delivers them and as a bag reader decodes them alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .reference_trajectory import NS, SampledTrajectory
+
+#: the kinds a rejection is counted under
+KINDS = ("malformed", "names", "size", "non_finite", "out_of_range", "frame", "stamp_ahead", "stamp_behind", "jump")
+
+
+class RejectedInputError(ValueError):
+    """A message that must not be used: ``kind`` (one of KINDS) and a sentence saying why."""
+
+    def __init__(self, kind: str, reason: str):
+        super().__init__(reason)
+        self.kind = kind
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """What a plausible input looks like (0 switches a stamp check off)."""
+
+    max_joint_position: float  # |q| (rad)
+    max_joint_speed: float  # |dq/dt| (rad/s); also bounds the change of q between two states
+    max_force: float  # |F| a wrench may report (N): the sensor's range
+    max_stamp_lead: float  # a stamp this far (s) ahead of the node's clock is refused
+    max_stamp_age: float  # a stamp this far (s) behind the node's clock is refused
+
+
+def joint_state_values(
+    names: Sequence[str], positions: Sequence[float], velocities: Sequence[float], joints: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray]:
+    """q and dq/dt in the order of ``joints``, matched by name (never by order)."""
+    if len(names) == 0:
+        raise RejectedInputError("names", "joint state has no joint names")
+    if len(set(names)) != len(names):
+        twice = sorted({name for name in names if list(names).count(name) > 1})
+        raise RejectedInputError("names", f"joint state names {twice} more than once")
+    if len(positions) != len(names) or len(velocities) != len(names):
+        raise RejectedInputError(
+            "size",
+            f"joint state has {len(names)} names, {len(positions)} positions and {len(velocities)} velocities "
+            "(needs a position and a velocity for every name)",
+        )
+    index = {name: i for i, name in enumerate(names)}
+    missing = [name for name in joints if name not in index]
+    if missing:
+        raise RejectedInputError("names", f"joint state lacks joints {missing} (it has {list(names)})")
+    order = [index[name] for name in joints]
+    return np.array([positions[i] for i in order], dtype=float), np.array([velocities[i] for i in order], dtype=float)
+
+
+def check_joint_values(q: np.ndarray, qd: np.ndarray, limits: InputLimits) -> None:
+    """Finite, and within the joint position and speed a robot can have."""
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        raise RejectedInputError("non_finite", f"joint state is not finite (q = {q.tolist()}, dq/dt = {qd.tolist()})")
+    if np.max(np.abs(q)) > limits.max_joint_position:
+        raise RejectedInputError(
+            "out_of_range", f"|q| = {np.max(np.abs(q)):.6g} rad is beyond {limits.max_joint_position:g} rad"
+        )
+    if np.max(np.abs(qd)) > limits.max_joint_speed:
+        raise RejectedInputError(
+            "out_of_range", f"|dq/dt| = {np.max(np.abs(qd)):.6g} rad/s is beyond {limits.max_joint_speed:g} rad/s"
+        )
+
+
+def check_continuity(
+    q: np.ndarray, stamp_ns: int, previous_q: np.ndarray, previous_ns: int, limits: InputLimits, min_interval: float
+) -> None:
+    """q may have moved from the last accepted state at most max_joint_speed times the time between
+    them (at least ``min_interval``, the sample time): a joint cannot jump."""
+    elapsed = max((stamp_ns - previous_ns) / NS, min_interval)
+    allowed = limits.max_joint_speed * elapsed
+    moved = float(np.max(np.abs(q - previous_q)))
+    if moved > allowed:
+        raise RejectedInputError(
+            "jump",
+            f"q moved {moved:.6g} rad in {elapsed:.6g} s since the last accepted state "
+            f"(at most {allowed:.6g} rad at {limits.max_joint_speed:g} rad/s)",
+        )
+
+
+def wrench_force(
+    frame_id: str, force: Sequence[float], torque: Sequence[float], frames: Sequence[str], limits: InputLimits
+) -> np.ndarray:
+    """The force (x, y, z) of a wrench in one of ``frames``, finite and within the sensor's range."""
+    if frame_id not in frames:
+        raise RejectedInputError("frame", f"wrench frame '{frame_id}' is none of {list(frames)}")
+    values = np.array([*force, *torque], dtype=float)
+    if not np.all(np.isfinite(values)):
+        raise RejectedInputError("non_finite", f"wrench is not finite ({values.tolist()})")
+    magnitude = float(np.linalg.norm(values[:3]))
+    if magnitude > limits.max_force:
+        raise RejectedInputError(
+            "out_of_range", f"|F| = {magnitude:.6g} N is beyond the sensor's {limits.max_force:g} N"
+        )
+    return values[:3]
+
+
+def check_stamp(stamp_ns: int, now_ns: int, limits: InputLimits, what: str) -> None:
+    """A stamp near the node's clock: not far ahead of it (a stamp from the future would block every
+    later sample) and not far behind it."""
+    offset = (stamp_ns - now_ns) / NS
+    if limits.max_stamp_lead > 0.0 and offset > limits.max_stamp_lead:
+        raise RejectedInputError(
+            "stamp_ahead", f"{what} stamped {offset:.6g} s ahead of the clock (at most {limits.max_stamp_lead:g} s)"
+        )
+    if limits.max_stamp_age > 0.0 and -offset > limits.max_stamp_age:
+        raise RejectedInputError(
+            "stamp_behind", f"{what} stamped {-offset:.6g} s behind the clock (at most {limits.max_stamp_age:g} s)"
+        )
+
+
+def check_reference(
+    trajectory: SampledTrajectory, motion_limits: tuple[np.ndarray, np.ndarray], max_contact_force: float
+) -> None:
+    """r_pd on the surface and lambda_d pressing (negative) within the contact-force limit."""
+    lower, upper = motion_limits
+    if np.any(trajectory.motion < lower) or np.any(trajectory.motion > upper):
+        raise RejectedInputError(
+            "out_of_range",
+            f"r_pd reaches {trajectory.motion.min():.6g} .. {trajectory.motion.max():.6g}, off the surface's "
+            f"range [{lower.tolist()}, {upper.tolist()}]",
+        )
+    force = trajectory.normal_force
+    if np.any(force > 0.0) or np.any(force < -max_contact_force):
+        raise RejectedInputError(
+            "out_of_range",
+            f"lambda_d reaches {force.min():.6g} .. {force.max():.6g} N; it must press (<= 0) within the "
+            f"contact-force limit {max_contact_force:g} N",
+        )
+
+
+def check_command(torque: Sequence[float], joint_count: int, effort_limits: np.ndarray) -> np.ndarray:
+    """A torque command of the right size, finite and within the joints' effort limits."""
+    values = np.array(torque, dtype=float)
+    if values.shape != (joint_count,):
+        raise RejectedInputError("size", f"command has {values.size} torques, expected {joint_count}")
+    if not np.all(np.isfinite(values)):
+        raise RejectedInputError("non_finite", f"command is not finite ({values.tolist()})")
+    if np.any(np.abs(values) > effort_limits):
+        raise RejectedInputError(
+            "out_of_range", f"command {values.tolist()} N m is beyond the effort limits {effort_limits.tolist()} N m"
+        )
+    return values

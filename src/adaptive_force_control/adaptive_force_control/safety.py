@@ -1,0 +1,165 @@
+"""The safety supervisor: limits on what the law commands, contact checks, and the safe state.
+
+One rule for every runner (in-process and the controller node), ROS-free:
+  - the law's torque is rate-limited (where configured) and saturated at the per-joint
+    torque limits (counted), or with ``torque_action = stop`` a torque beyond them is a fault;
+  - contact faults: once the contact is established (lambda <= -contact_threshold), a
+    lambda >= 0 is a loss of contact; |lambda| beyond the contact-force limit and |r_f|
+    beyond the constraint tolerance are faults at any time;
+  - any fault (these, or one the caller reports: a stale input, a failed law) puts the
+    supervisor in the safe state: it outputs the safe torque the caller gives (zero, or
+    the gravity torque) until ``resume_samples`` consecutive samples are free of faults
+    (inputs fresh, contact re-established), then control resumes.
+The caller freezes the controller's integrators while it is not controlling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+
+class TorqueLimitAction(StrEnum):
+    SATURATE = "saturate"  # clip to the limit and count
+    STOP = "stop"  # a torque beyond the limit is a fault: safe state
+
+
+class SafeTorque(StrEnum):
+    ZERO = "zero"
+    GRAVITY = "gravity"  # hold against gravity with the estimated parameters
+
+
+class ContactState(StrEnum):
+    NOT_YET = "not yet established"
+    IN_CONTACT = "in contact"
+    LOST = "lost"
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    torque: np.ndarray  # per joint (N m)
+    torque_action: TorqueLimitAction
+    torque_rate: np.ndarray  # per joint (N m/s); 0: no rate limit
+    contact_force: float  # largest |lambda| (N)
+    contact_threshold: float  # lambda <= -this establishes contact (N)
+    constraint_tolerance: float  # largest |r_f| (m)
+    resume_samples: int  # fault-free samples before control resumes
+
+
+@dataclass(frozen=True)
+class SupervisedTorque:
+    torque: np.ndarray  # what to command
+    controlling: bool  # False: the safe torque
+    limited: bool  # the law's torque was saturated or rate-limited
+    entered: str | None = None  # the fault that started the safe state at this sample
+    resumed: bool = False  # control resumed at this sample
+
+
+@dataclass
+class SafetyCounts:
+    saturated: int = 0
+    rate_limited: int = 0
+    safe_samples: int = 0
+    entries: dict[str, int] = field(default_factory=dict)  # safe-state entries by fault kind
+
+
+class SafetySupervisor:
+    """Limits and safe state over a sequence of samples (see the module's rule)."""
+
+    def __init__(self, limits: SafetyLimits):
+        self.limits = limits
+        self.counts = SafetyCounts()
+        self.contact = ContactState.NOT_YET
+        self.fault: str | None = None  # why it is in the safe state (None: controlling)
+        self.clean_samples = 0
+        self.previous: np.ndarray | None = None
+
+    @property
+    def controlling(self) -> bool:
+        return self.fault is None
+
+    def contact_fault(self, normal_force: np.ndarray, constraint: np.ndarray) -> tuple[str, str] | None:
+        """(kind, sentence) of a contact fault at this sample, or None; tracks the contact state."""
+        limits = self.limits
+        pressing = bool(np.all(normal_force <= -limits.contact_threshold))
+        if self.contact is not ContactState.IN_CONTACT and pressing:
+            self.contact = ContactState.IN_CONTACT
+        elif self.contact is ContactState.IN_CONTACT and np.any(normal_force >= 0.0):
+            self.contact = ContactState.LOST
+        if np.any(np.abs(normal_force) > limits.contact_force):
+            return "contact_force", (
+                f"contact force lambda = {np.round(normal_force, 3).tolist()} N beyond the limit "
+                f"{limits.contact_force:g} N"
+            )
+        if np.any(np.abs(constraint) > limits.constraint_tolerance):
+            return "off_surface", (
+                f"off the surface: r_f = {np.round(constraint, 6).tolist()} m beyond {limits.constraint_tolerance:g} m"
+            )
+        if self.contact is ContactState.LOST:
+            return "contact_lost", (
+                f"contact lost: lambda = {np.round(normal_force, 3).tolist()} N (not pressing; it resumes once "
+                f"lambda <= -{limits.contact_threshold:g} N again)"
+            )
+        return None
+
+    def supervise(
+        self,
+        law_torque: np.ndarray | None,
+        faults: list[tuple[str, str]],
+        safe_torque: np.ndarray,
+        interval: float,
+    ) -> SupervisedTorque:
+        """This sample's command from the law's torque (None: the law could not run) and the faults
+        found at this sample, each (kind, sentence)."""
+        limits = self.limits
+        faults = list(faults)
+        if law_torque is None and not faults:
+            faults.append(("law", "the law gave no torque"))
+        if not faults and not np.all(np.isfinite(law_torque)):
+            faults.append(("law", f"the law gave a torque that is not finite ({law_torque.tolist()})"))
+        if not faults and limits.torque_action is TorqueLimitAction.STOP and np.any(np.abs(law_torque) > limits.torque):
+            faults.append(
+                (
+                    "torque_limit",
+                    f"torque {np.round(law_torque, 3).tolist()} N m beyond the limits {limits.torque.tolist()} N m",
+                )
+            )
+        entered, resumed = None, False
+        if self.fault is None and faults:
+            kind, self.fault = faults[0]
+            self.counts.entries[kind] = self.counts.entries.get(kind, 0) + 1
+            entered = self.fault
+            self.clean_samples = 0
+        elif self.fault is not None:
+            self.clean_samples = 0 if faults else self.clean_samples + 1
+            if self.clean_samples >= limits.resume_samples:
+                self.fault, resumed = None, True
+        if self.fault is not None:
+            self.counts.safe_samples += 1
+            self.previous = np.array(safe_torque, dtype=float)
+            return SupervisedTorque(self.previous, False, False, entered)
+        torque = np.array(law_torque, dtype=float)
+        limited = False
+        if self.previous is not None and np.any(limits.torque_rate > 0.0):
+            step = np.where(limits.torque_rate > 0.0, limits.torque_rate * interval, np.inf)
+            clipped = np.clip(torque, self.previous - step, self.previous + step)
+            if not np.array_equal(clipped, torque):
+                self.counts.rate_limited += 1
+                limited, torque = True, clipped
+        saturated = np.clip(torque, -limits.torque, limits.torque)
+        if not np.array_equal(saturated, torque):
+            self.counts.saturated += 1
+            limited, torque = True, saturated
+        self.previous = torque
+        return SupervisedTorque(torque, True, limited, None, resumed)
+
+    def enter_safe(self, kind: str, reason: str) -> bool:
+        """Fault found outside a sample (a watchdog); True if this starts the safe state."""
+        self.clean_samples = 0
+        if self.fault is not None:
+            return False
+        self.fault = reason
+        self.counts.entries[kind] = self.counts.entries.get(kind, 0) + 1
+        return True
