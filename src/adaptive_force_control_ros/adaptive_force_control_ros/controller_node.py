@@ -1,5 +1,14 @@
 """Adaptive controller node: law (22) with adaptation (23)-(24) of the core, on standard topics.
 
+Trusts no input: every joint state, wrench and /reference is validated (input_validation)
+before it reaches the core; a bad one is refused, counted by kind and reported. The core's
+safety supervisor limits the torque and watches the contact; watchdogs on the inputs'
+ages and any fault put it in the safe state (the safe torque, said on /diagnostics and in
+the log) until ``safety.resume_samples`` fault-free samples. Gains, limits and the other
+RUNTIME_PARAMETERS can be set at run time (validated as at start-up, applied between
+samples); any other change is refused with the reason. Services: ~/freeze_adaptation
+(std_srvs/SetBool) and ~/reset_estimates (std_srvs/Trigger).
+
 The core's timing rule (``input_pairing``) decides what to compute: the newest joint state,
 with the newest wrench stamped within ``wrench_skew`` of it and the /reference trajectory
 sampled at its stamp; (18), (23)-(24) integrate over the measured interval between computed
@@ -15,23 +24,45 @@ could not be paired and why, input ages, latency) every ``diagnostics_period``.
 from __future__ import annotations
 
 import time
+from array import array
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import SetBool, Trigger
 
 from adaptive_force_control.controller import ControllerSignals, Measurement
+from adaptive_force_control.experiment import supervise
 from adaptive_force_control.input_pairing import Health, InputPairing, Level
+from adaptive_force_control.input_validation import (
+    RejectedInputError,
+    check_continuity,
+    check_joint_values,
+    check_reference,
+    check_stamp,
+    joint_state_values,
+    wrench_force,
+)
 from adaptive_force_control.metrics import spread
-from adaptive_force_control.reference_trajectory import TrajectoryError
+from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.reference_trajectory import NS, TrajectoryError
+from adaptive_force_control.safety import SafetySupervisor
 from adaptive_force_control.scenario import (
     CONTROLLER_NODE,
     CONTROLLER_SCHEMA,
+    RUNTIME_PARAMETERS,
     SHARED_SCHEMA,
+    apply_runtime_settings,
     build_controller,
+    build_input_limits,
     build_model,
+    build_safety_limits,
     build_surface,
+    safe_torque,
+    validate_node,
 )
 from adaptive_force_control.sensor_frames import contact_force_from_sensor
 from adaptive_force_control.task_space import SingularJacobianError
@@ -43,10 +74,16 @@ from .reference_conversion import reference_from_message
 from .ros_parameters import declare_and_validate
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
-#: only the newest joint state is computed: DDS keeps just that one for the controller
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE)
 #: wall seconds between two log lines about the same trouble
 WARNING_PERIOD = 2.0
+#: wall seconds between two watchdog checks
+WATCHDOG_PERIOD = 0.005
+#: the inputs a watchdog watches: name, topic, age parameter
+WATCHED_INPUTS = (
+    ("state", interface.JOINT_STATES_TOPIC, "watchdog.state_age"),
+    ("wrench", interface.WRENCH_TOPIC, "watchdog.wrench_age"),
+    ("reference", interface.REFERENCE_TOPIC, "watchdog.reference_age"),
+)
 
 
 def signal_names(joints: list[str], constraints: list[str], motions: list[str]) -> list[str]:
@@ -66,14 +103,14 @@ def signal_names(joints: list[str], constraints: list[str], motions: list[str]) 
     names += [f"slip.{p}" for p in motions]
     names += ["contact_force.x", "contact_force.y"]
     names += [f"torque.{j}" for j in joints]
-    names.append("q_sigma_min")
+    names += ["q_sigma_min", "controlling"]
     return names
 
 
 def signal_values(
-    signals: ControllerSignals, reference: Reference, contact_force: np.ndarray, torque: np.ndarray
+    signals: ControllerSignals, reference: Reference, contact_force: np.ndarray, torque: np.ndarray, controlling: bool
 ) -> list[float]:
-    """The ~/signals vector in the order of signal_names."""
+    """The ~/signals vector in the order of signal_names (torque: what was commanded)."""
     parts = [
         signals.normal_force,
         reference.normal_force,
@@ -90,7 +127,7 @@ def signal_values(
         signals.slip,
         contact_force,
         torque,
-        [signals.q_sigma_min],
+        [signals.q_sigma_min, float(controlling)],
     ]
     return [float(v) for part in parts for v in part]
 
@@ -98,10 +135,14 @@ def signal_values(
 class ControllerNode(StoppableNode):
     def __init__(self) -> None:
         super().__init__(CONTROLLER_NODE)
-        params = declare_and_validate(self, CONTROLLER_NODE, {**SHARED_SCHEMA, **CONTROLLER_SCHEMA})
+        self.schema = {**SHARED_SCHEMA, **CONTROLLER_SCHEMA}
+        params = declare_and_validate(self, CONTROLLER_NODE, self.schema)
         self.params = params
         self.model = build_model(params)
-        self.controller = build_controller(params, self.model, build_surface(params))
+        self.surface = build_surface(params)
+        self.controller = build_controller(params, self.model, self.surface)
+        self.supervisor = SafetySupervisor(build_safety_limits(params))
+        self.input_limits = build_input_limits(params)
         self.joints = params["joints"]
         self.constraints = params["task.constraint_coordinates"]
         self.motions = params["task.motion_coordinates"]
@@ -118,66 +159,114 @@ class ControllerNode(StoppableNode):
         self.estimates_pub = self.create_publisher(interface.JointState, interface.ESTIMATES_TOPIC, qos)
         self.signals_pub = self.create_publisher(interface.JointState, interface.SIGNALS_TOPIC, qos)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.create_subscription(interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, STATE_QOS)
+        state_qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=params["state_queue_depth"], reliability=ReliabilityPolicy.RELIABLE
+        )
+        self.state_sub = self.create_subscription(
+            interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, state_qos
+        )
         self.create_subscription(interface.WrenchStamped, interface.WRENCH_TOPIC, self.on_wrench, qos)
         self.create_subscription(interface.JointTrajectory, interface.REFERENCE_TOPIC, self.on_reference, qos)
+        self.create_service(SetBool, "~/freeze_adaptation", self.on_freeze_adaptation)
+        self.create_service(Trigger, "~/reset_estimates", self.on_reset_estimates)
         self.outputs_ready = False
-        self.rejected: dict[str, int] = {}
+        self.rejected: dict[str, dict[str, int]] = {}  # topic -> kind -> count
+        self.received_ns: dict[str, int] = {}  # input -> node-clock time of its newest accepted message
+        self.last_state: tuple[int, np.ndarray] | None = None  # stamp and q of the newest accepted state
         self.latencies: list[float] = []  # state stamp -> command, on the node's clock
         self.processing: list[float] = []  # state received -> command published, wall
+        self.safe_since_ns: int | None = None
         self.last_level: Level | None = None
         self.last_warning = -np.inf
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # wall-clock timers: retry the pending sample once the outputs have their subscribers; report
         self.create_timer(0.02, self.compute, clock=steady)
         self.create_timer(params["diagnostics_period"], self.report, clock=steady)
+        self.create_timer(WATCHDOG_PERIOD, self.watch_inputs, clock=steady)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
         self.get_logger().info(
             f"joints {self.joints}; friction {params['friction_compensation']}; adaptation "
             f"{'on' if params['adaptation'] else 'off'}; "
             f"K_f = {params['force_gain']}, G_f = {params['force_feedback_gain']}; "
-            f"wrench skew {params['wrench_skew'] * 1e3:g} ms"
+            f"wrench skew {params['wrench_skew'] * 1e3:g} ms; torque limits {params['limits.torque']} N m "
+            f"({params['limits.torque_action']}); safe torque {params['safety.safe_torque']}"
         )
 
     # ------------------------------------------------------------------ inputs
-    def reject(self, kind: str, reason: str) -> None:
-        """A message that cannot be used: counted, reported, never acted on."""
-        self.rejected[kind] = self.rejected.get(kind, 0) + 1
-        self.warn(f"rejected a {kind} message: {reason}")
+    def now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def reject(self, topic: str, error: RejectedInputError) -> None:
+        """A message that cannot be used: counted by kind, reported, never acted on."""
+        kinds = self.rejected.setdefault(topic, {})
+        kinds[error.kind] = kinds.get(error.kind, 0) + 1
+        self.warn(f"rejected a {topic} message ({error.kind}): {error.reason}")
 
     def on_joint_state(self, msg: interface.JointState) -> None:
-        received = time.monotonic()
-        try:
-            q, qd = interface.joint_state_by_name(msg, self.joints)
-        except KeyError as error:
-            self.reject(interface.JOINT_STATES_TOPIC, str(error).strip("'\""))
-            return
-        self.pairing.add_state(interface.from_stamp(msg.header.stamp), (q, qd, received))
+        """Validate this state and every one queued behind it, then compute the newest."""
+        self.accept_state(msg)
+        with self.state_sub.handle:
+            while (taken := self.state_sub.handle.take_message(interface.JointState, False)) is not None:
+                self.accept_state(taken[0])
         self.compute()
 
-    def on_wrench(self, msg: interface.WrenchStamped) -> None:
-        frame = msg.header.frame_id
-        if frame not in (self.params["sensor.frame_id"], self.params["task.frame_id"]):
-            self.reject(
-                interface.WRENCH_TOPIC,
-                f"frame '{frame}' is neither the sensor frame '{self.params['sensor.frame_id']}' nor the task "
-                f"frame '{self.params['task.frame_id']}' (set sensor.frame_id / task.frame_id)",
-            )
+    def accept_state(self, msg: interface.JointState) -> None:
+        received = time.monotonic()
+        now = self.now_ns()
+        stamp = interface.from_stamp(msg.header.stamp)
+        limits = self.input_limits
+        try:
+            q, qd = joint_state_values(msg.name, msg.position, msg.velocity, self.joints)
+            check_joint_values(q, qd, limits)
+            check_stamp(stamp, now, limits, "joint state")
+            if self.last_state is not None and stamp > self.last_state[0]:
+                check_continuity(q, stamp, self.last_state[1], self.last_state[0], limits, self.params["sample_time"])
+        except RejectedInputError as error:
+            self.reject(interface.JOINT_STATES_TOPIC, error)
             return
-        self.pairing.add_wrench(interface.from_stamp(msg.header.stamp), msg)
+        fresh = self.last_state is None or stamp > self.last_state[0]
+        self.pairing.add_state(stamp, (q, qd, received))  # an older stamp is counted stale there
+        if fresh:
+            self.last_state = (stamp, q)
+            self.received_ns["state"] = now
+
+    def on_wrench(self, msg: interface.WrenchStamped) -> None:
+        now = self.now_ns()
+        stamp = interface.from_stamp(msg.header.stamp)
+        frames = (self.params["sensor.frame_id"], self.params["task.frame_id"])
+        w = msg.wrench
+        try:
+            force = wrench_force(
+                msg.header.frame_id,
+                (w.force.x, w.force.y, w.force.z),
+                (w.torque.x, w.torque.y, w.torque.z),
+                frames,
+                self.input_limits,
+            )
+            check_stamp(stamp, now, self.input_limits, "wrench")
+        except RejectedInputError as error:
+            self.reject(interface.WRENCH_TOPIC, error)
+            return
+        self.received_ns["wrench"] = now
+        self.pairing.add_wrench(stamp, (msg.header.frame_id, force[: self.surface.dimension]))
         self.compute()
 
     def on_reference(self, msg: interface.JointTrajectory) -> None:
         try:
-            trajectory = reference_from_message(msg, self.constraints, self.motions)
-        except TrajectoryError as error:
-            self.reject(interface.REFERENCE_TOPIC, str(error))
+            try:
+                trajectory = reference_from_message(msg, self.constraints, self.motions)
+            except TrajectoryError as error:
+                raise RejectedInputError("malformed", str(error)) from None
+            check_reference(trajectory, self.surface.motion_limits(), self.params["limits.contact_force"])
+        except RejectedInputError as error:
+            self.reject(interface.REFERENCE_TOPIC, error)
             return
+        self.received_ns["reference"] = self.now_ns()
         self.pairing.add_reference(trajectory)
         self.compute()
 
-    def contact_force(self, wrench: interface.WrenchStamped, q: np.ndarray) -> np.ndarray:
-        reading = interface.wrench_force(wrench)
-        if wrench.header.frame_id == self.params["task.frame_id"]:
+    def contact_force(self, frame: str, reading: np.ndarray, q: np.ndarray) -> np.ndarray:
+        if frame == self.params["task.frame_id"]:
             return reading
         return contact_force_from_sensor(self.model, q, reading, self.params["sensor.mounting_angle"])
 
@@ -192,24 +281,85 @@ class ControllerNode(StoppableNode):
             )
         return self.outputs_ready
 
+    # ------------------------------------------------------------------ watchdogs
+    def stale_inputs(self, now_ns: int) -> list[tuple[str, str]]:
+        """(kind, sentence) for each watched input older than its age limit (once it has been received)."""
+        stale = []
+        for name, topic, key in WATCHED_INPUTS:
+            limit = self.params[key]
+            if limit <= 0.0 or name not in self.received_ns:
+                continue
+            age = (now_ns - self.received_ns[name]) * 1e-9
+            if age > limit:
+                stale.append((f"stale_{name}", f"no valid {topic} for {age:.3f} s (watchdog {key} = {limit:g} s)"))
+        return stale
+
+    def watch_inputs(self) -> None:
+        """Between samples: a stale input starts the safe state at once; while no joint state comes,
+        the safe torque is repeated here (there is no state to answer)."""
+        if self.exit_request is not None or not self.subscribers_ready() or "state" not in self.received_ns:
+            return
+        now = self.now_ns()
+        stale = self.stale_inputs(now)
+        if stale and self.supervisor.enter_safe(*stale[0]):
+            self.controller.discard_pending_rates()
+            self.on_safe_entry(stale[0][1], now)
+            self.publish_safe_torque()
+        elif not self.supervisor.controlling and any(kind == "stale_state" for kind, _ in stale):
+            self.publish_safe_torque()
+
+    def safe_torque(self) -> np.ndarray:
+        q = self.last_state[1] if self.last_state is not None else np.zeros(self.model.dof)
+        return safe_torque(self.params, self.model, q, self.controller.parameter_estimate)
+
+    def publish_safe_torque(self) -> None:
+        self.command_pub.publish(interface.command_message(self.safe_torque()))
+
+    def on_safe_entry(self, reason: str, now_ns: int) -> None:
+        self.safe_since_ns = now_ns
+        self.get_logger().error(
+            f"safe state ({self.params['safety.safe_torque']} torque): {reason}; control resumes after "
+            f"{self.params['safety.resume_samples']} fault-free samples"
+        )
+
     # ------------------------------------------------------------------ the loop
     def compute(self) -> None:
-        """Run the law for the newest joint state once the timing rule has paired its inputs."""
+        """Run the law for the newest joint state once the timing rule has paired its inputs; in the
+        safe state a state that cannot be paired is answered with the safe torque."""
         if self.exit_request is not None or not self.subscribers_ready():
             return
         sample = self.pairing.next_sample()
         if sample is None:
+            if not self.supervisor.controlling and self.pairing.take_pending() is not None:
+                self.publish_safe_torque()
             return
         q, qd, received = sample.state
-        force = self.contact_force(sample.wrench, q)
+        frame, reading = sample.wrench
+        force = self.contact_force(frame, reading, q)
+        now = self.now_ns()
+        faults = self.stale_inputs(now)
+        interval = self.params["sample_time"] if sample.interval is None else sample.interval
         try:
             output = self.controller.step(Measurement(q, qd, force), sample.reference, sample.interval)
         except SingularJacobianError as error:
-            self.request_exit(1, f"t = {sample.stamp_ns * 1e-9:.4f} s: {error}")
-            return
-        self.command_pub.publish(interface.command_message(output.torque))
+            output = None
+            faults.append(("law", f"t = {sample.stamp_ns * 1e-9:.4f} s: {error}"))
+        safe = safe_torque(self.params, self.model, q, self.controller.parameter_estimate)
+        if output is None:
+            self.controller.discard_pending_rates()
+            command = self.supervisor.supervise(None, faults, safe, interval)
+        else:
+            command = supervise(self.supervisor, self.controller, output, safe, interval, faults)
+        self.command_pub.publish(interface.command_message(command.torque))
         self.processing.append(time.monotonic() - received)
-        self.latencies.append((self.get_clock().now().nanoseconds - sample.stamp_ns) * 1e-9)
+        self.latencies.append((now - sample.stamp_ns) * 1e-9)
+        if command.entered is not None:
+            self.on_safe_entry(command.entered, now)
+        if command.resumed:
+            away = (now - self.safe_since_ns) * 1e-9 if self.safe_since_ns is not None else 0.0
+            self.get_logger().info(f"control resumed after {away:.3f} s in the safe state")
+        if output is None:
+            return
         signals = output.signals
         self.estimates_pub.publish(
             interface.named_values_message(
@@ -218,9 +368,59 @@ class ControllerNode(StoppableNode):
         )
         self.signals_pub.publish(
             interface.named_values_message(
-                sample.stamp_ns, self.signal_names, signal_values(signals, sample.reference, force, output.torque)
+                sample.stamp_ns,
+                self.signal_names,
+                signal_values(signals, sample.reference, force, command.torque, command.controlling),
             )
         )
+
+    # ------------------------------------------------------------------ services and parameters
+    def on_freeze_adaptation(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.controller.freeze_adaptation(request.data)
+        response.success = True
+        response.message = "adaptation frozen: estimates held" if request.data else "adaptation resumed"
+        self.get_logger().info(response.message)
+        return response
+
+    def on_reset_estimates(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.controller.reset_estimates()
+        response.success = True
+        response.message = (
+            f"estimates reset to beta_hat = {self.controller.parameter_estimate.tolist()}, "
+            f"mu_hat = {self.controller.friction_estimate.tolist()}"
+        )
+        self.get_logger().info(response.message)
+        return response
+
+    def on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Applied between samples when valid as at start-up; refused with the reason otherwise."""
+        changes = {
+            p.name: list(p.value) if isinstance(p.value, list | tuple | array) else p.value
+            for p in parameters
+            if p.name in self.schema
+        }
+        fixed = sorted(
+            name for name, value in changes.items() if name not in RUNTIME_PARAMETERS and value != self.params[name]
+        )
+        if fixed:
+            return self.refuse(f"{fixed} cannot change while the node runs (restart it with the new value)")
+        try:
+            validated = validate_node(CONTROLLER_NODE, {**self.params, **changes}, self.schema)
+        except ConfigError as error:
+            return self.refuse(str(error))
+        self.params = validated
+        apply_runtime_settings(self.controller, validated)
+        self.supervisor.limits = build_safety_limits(validated)
+        self.input_limits = build_input_limits(validated)
+        self.pairing.skew_ns = round(validated["wrench_skew"] * NS)
+        self.pairing.max_interval = validated["max_sample_interval"]
+        if changes:
+            self.get_logger().info(f"parameters applied from the next sample: {changes}")
+        return SetParametersResult(successful=True)
+
+    def refuse(self, reason: str) -> SetParametersResult:
+        self.get_logger().warning(f"parameter change refused: {reason}")
+        return SetParametersResult(successful=False, reason=reason)
 
     # ------------------------------------------------------------------ reporting
     def warn(self, text: str, level: Level = Level.WARN) -> None:
@@ -235,22 +435,52 @@ class ControllerNode(StoppableNode):
                 self.get_logger().warning(text)
 
     def health(self) -> Health:
-        """The timing rule's report, with rejected messages and the loop's latency added."""
-        blocked_by = None if self.subscribers_ready() else (
-            f"waiting for {self.params['required_command_subscribers']} subscriber(s) on {interface.COMMAND_TOPIC}"
+        """The timing rule's report, with the safety state, rejected messages and the loop's latency."""
+        blocked_by = (
+            None
+            if self.subscribers_ready()
+            else (
+                f"waiting for {self.params['required_command_subscribers']} subscriber(s) on {interface.COMMAND_TOPIC}"
+            )
         )
-        health = self.pairing.health(self.get_clock().now().nanoseconds, blocked_by)
+        now = self.now_ns()
+        health = self.pairing.health(now, blocked_by)
         values = dict(health.values)
-        for kind, count in self.rejected.items():
-            values[f"rejected.{kind}"] = count
+        for topic, kinds in self.rejected.items():
+            for kind, count in kinds.items():
+                values[f"rejected.{topic}.{kind}"] = count
         for name, window in (("latency_s", self.latencies), ("processing_s", self.processing)):
             figures = spread(np.array(window))
             values.update({f"{name}.{stat}": figures[stat] for stat in ("median", "p99")})
             window.clear()
+        supervisor = self.supervisor
+        counts = supervisor.counts
+        values.update(
+            {
+                "safety.controlling": supervisor.controlling,
+                "safety.fault": supervisor.fault,
+                "safety.contact": supervisor.contact.value,
+                "safety.saturated": counts.saturated,
+                "safety.rate_limited": counts.rate_limited,
+                "safety.safe_samples": counts.safe_samples,
+                **{f"safety.entries.{kind}": n for kind, n in counts.entries.items()},
+            }
+        )
+        for name, _, _ in WATCHED_INPUTS:
+            received = self.received_ns.get(name)
+            values[f"watchdog.{name}_age_s"] = None if received is None else (now - received) * 1e-9
         level, message = health.level, health.message
+        if not supervisor.controlling:
+            level = Level.ERROR
+            message = (
+                f"SAFE STATE ({self.params['safety.safe_torque']} torque): {supervisor.fault}; "
+                f"{supervisor.clean_samples}/{self.params['safety.resume_samples']} fault-free samples to resume; "
+                + message
+            )
         if self.rejected and level is Level.OK:
             level = Level.WARN
-            message += f"; rejected so far: {self.rejected}"
+            total = sum(sum(kinds.values()) for kinds in self.rejected.values())
+            message += f"; {total} messages rejected so far"
         return Health(level, message, values)
 
     def report(self) -> None:

@@ -5,8 +5,13 @@ Publishes /clock, /joint_states (position, velocity, effort = applied torque) an
 /effort_controller/commands (ros2_control forward-command order: the ``joints`` parameter).
 
 Lockstep mode: sample k is published, then the simulator waits for the one command that
-answers it, holds it for one sample and publishes sample k + 1. Real-time mode: a wall
-timer advances one sample per period with the newest command received (zero-order hold).
+answers it, holds it for one sample and publishes sample k + 1. Real-time mode: sample 0
+waits, brakes on, for the first command (so the nodes may start in any order); from then
+a wall timer advances one sample per period with the newest command received (zero-order
+hold), and, like a driver's safety controller, stops applying a command older than
+driver.command_timeout (driver.on_command_loss: zero torque, or hold it).
+Every command is validated first (size, finite, within ``effort_limits``): a bad one is
+refused, counted and logged, and the plant goes on with what it applied.
 
 Free-running mode (FreeRunningDriver): the simulator behaves like a real robot's driver
 (ros2_control with joint_state_broadcaster and force_torque_sensor_broadcaster). Its
@@ -33,6 +38,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
+from adaptive_force_control.input_validation import RejectedInputError, check_command
 from adaptive_force_control.metrics import spread
 from adaptive_force_control.plant import PlantFaultError, PlantMeasurement
 from adaptive_force_control.scenario import (
@@ -79,6 +85,27 @@ def missing_sensor_subscribers(params: dict, state_pub: Publisher, wrench_pub: P
     return missing
 
 
+class CommandRefusals:
+    """Refused commands, counted by kind, with a warning at most every SKIP_WARNING_PERIOD."""
+
+    def __init__(self, logger) -> None:
+        self.logger = logger
+        self.kinds: dict[str, int] = {}
+        self.total = 0
+        self.last_warning = -np.inf
+
+    def refuse(self, error: RejectedInputError) -> None:
+        self.total += 1
+        self.kinds[error.kind] = self.kinds.get(error.kind, 0) + 1
+        now = time.monotonic()
+        if now - self.last_warning >= SKIP_WARNING_PERIOD:
+            self.last_warning = now
+            self.logger.warning(
+                f"refused a command ({error.kind}): {error.reason}; {self.total} refused in all, "
+                "the plant goes on with what it applied"
+            )
+
+
 class PlantSimNode(StoppableNode):
     def __init__(self) -> None:
         super().__init__(PLANT_NODE)
@@ -102,6 +129,12 @@ class PlantSimNode(StoppableNode):
         self.sample = 0
         self.awaiting_command = False
         self.latest_command: np.ndarray | None = None
+        self.effort_limits = np.array(params["effort_limits"])
+        self.refusals = CommandRefusals(self.get_logger())
+        self.watchdog = CommandWatchdog(
+            self.plant.torque, round(params["driver.command_timeout"] * 1e9), params["driver.on_command_loss"]
+        )
+        self.realtime_timer = None
         self.started_wall = time.monotonic()
         self.last_progress = -np.inf
         self.published_wall: list[float] = []
@@ -139,30 +172,44 @@ class PlantSimNode(StoppableNode):
                 self.request_exit(1, f"graph not ready after {self.params['startup_timeout']} s: {'; '.join(missing)}")
             return
         self.ready_timer.cancel()
-        self.get_logger().info("graph ready: starting at t = 0")
+        self.get_logger().info(
+            "graph ready: starting at t = 0"
+            + ("" if self.lockstep else " (brakes on until the first command; then on the wall clock)")
+        )
         self.publish_sample()
-        if self.lockstep:
-            self.create_timer(CLOCK_REPEAT_PERIOD, self.while_waiting)
-        else:
-            self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
+        self.create_timer(CLOCK_REPEAT_PERIOD, self.while_waiting)
 
     # ----------------------------------------------------------------------- the loop
     def on_command(self, msg: Float64MultiArray) -> None:
-        torque = np.array(msg.data, dtype=float)
-        if torque.shape != (len(self.joints),):
-            self.request_exit(1, f"command has {len(msg.data)} torques, expected {len(self.joints)} ({self.joints})")
+        try:
+            torque = check_command(msg.data, len(self.joints), self.effort_limits)
+        except RejectedInputError as error:
+            self.refusals.refuse(error)
             return
         now = time.monotonic()
         if self.answered < self.sample and self.published_wall:
             self.latencies.append(now - self.published_wall[-1])
             self.answered = self.sample
         self.latest_command = torque
-        if self.lockstep and self.awaiting_command:
+        gap = self.watchdog.receive(torque, time.monotonic_ns())
+        if gap is not None:
+            self.get_logger().warning(f"commands resumed after {gap * 1e-9:.3f} s without one")
+        if self.awaiting_command and (self.lockstep or self.realtime_timer is None):
             self.awaiting_command = False
+            if not self.lockstep:
+                self.get_logger().info("first command: brakes off, running on the wall clock")
+                self.realtime_timer = self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
             self.advance(torque)
 
     def realtime_tick(self) -> None:
-        self.advance(self.plant.torque if self.latest_command is None else self.latest_command)
+        torque, lost = self.watchdog.torque(time.monotonic_ns())
+        if lost:
+            action = "applying zero torque" if self.watchdog.action == "zero" else "holding the last torque"
+            self.get_logger().error(
+                f"t = {self.sample * self.period_ns * 1e-9:.3f} s: no command for "
+                f"{self.params['driver.command_timeout']} s: {action}"
+            )
+        self.advance(torque)
 
     def advance(self, torque: np.ndarray) -> None:
         if self.stop_sample is not None and self.sample >= self.stop_sample:
@@ -208,7 +255,7 @@ class PlantSimNode(StoppableNode):
         the repetition instead of waiting forever for a clock that would never come.
         """
         waited = time.monotonic() - self.waiting_since
-        if not self.awaiting_command or waited < CLOCK_REPEAT_PERIOD:
+        if not self.awaiting_command or waited < CLOCK_REPEAT_PERIOD or self.realtime_timer is not None:
             return
         self.clock_pub.publish(interface.clock_message(self.sample * self.period_ns))
         if waited > self.params["command_timeout"]:
@@ -234,6 +281,9 @@ class PlantSimNode(StoppableNode):
             **_spread("period", periods),
             "period_std_s": float(np.std(periods)),
             **_spread("latency", latencies, maximum=False),
+            "commands_refused": self.refusals.total,
+            **{f"commands_refused.{kind}": n for kind, n in self.refusals.kinds.items()},
+            "command_loss_events": self.watchdog.loss_events,
             "wall_time_s": self.published_wall[-1] - self.published_wall[0],
             "simulated_time_s": (len(self.published_wall) - 1) * self.period_ns * 1e-9,
         }
@@ -306,7 +356,8 @@ class FreeRunningDriver:
         self.running = False
         self.last_progress = -np.inf
         self.counts = {"states": 0, "wrenches": 0, "commands": 0, "commands_rejected": 0, "integration_steps": 0}
-        self.last_rejection_warning = -np.inf
+        self.effort_limits = np.array(params["effort_limits"])
+        self.refusals = CommandRefusals(self.logger)
         self.pending_commands: deque[tuple[int, np.ndarray]] = deque()
         self.held: deque[tuple[int, bool, bool, PlantMeasurement]] = deque()  # computed ahead of their tick
         self.skipped_since_warning = 0
@@ -377,20 +428,12 @@ class FreeRunningDriver:
     def on_command(self, msg: Float64MultiArray) -> None:
         """A command, applied from the first plant sample at or after now; a malformed one is refused
         (counted and logged; the robot goes on with what it applies), as a driver's safety layer does."""
-        torque = np.array(msg.data, dtype=float)
-        problem = None
-        if torque.shape != (len(self.joints),):
-            problem = f"{len(msg.data)} torques, expected {len(self.joints)} ({self.joints})"
-        elif not np.all(np.isfinite(torque)):
-            problem = f"a torque that is not finite ({torque.tolist()})"
         now = time.monotonic_ns()
-        if problem is not None:
+        try:
+            torque = check_command(msg.data, len(self.joints), self.effort_limits)
+        except RejectedInputError as error:
             self.counts["commands_rejected"] += 1
-            if (now - self.last_rejection_warning) * 1e-9 >= SKIP_WARNING_PERIOD:
-                self.last_rejection_warning = now
-                self.logger.warning(
-                    f"refused a command with {problem} ({self.counts['commands_rejected']} refused in all)"
-                )
+            self.refusals.refuse(error)
             return
         self.counts["commands"] += 1
         if self.keep_stats and self.running:
@@ -552,6 +595,7 @@ class FreeRunningDriver:
             "mode": "free_running",
             "physics_rate_hz": self.params["driver.physics_rate"],
             **self.counts,
+            **{f"commands_refused.{kind}": n for kind, n in self.refusals.kinds.items()},
             "command_loss_events": self.watchdog.loss_events,
             "physics_steps_skipped": self.pacer.skipped,
             "simulated_time_s": self.plant.samples * self.tick_ns / COMMAND_GRID * 1e-9,
