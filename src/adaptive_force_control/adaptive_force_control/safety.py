@@ -9,7 +9,10 @@ One rule for every runner (in-process and the controller node), ROS-free:
   - any fault (these, or one the caller reports: a stale input, a failed law) puts the
     supervisor in the safe state: it outputs the safe torque the caller gives (zero, or
     the gravity torque) until ``resume_samples`` consecutive samples are free of faults
-    (inputs fresh, contact re-established), then control resumes.
+    (inputs fresh, the tool on the surface within the tolerance, the force within its
+    limit), then control resumes. The safe torque releases the contact force on purpose,
+    so entering the safe state re-arms the contact check as at the start: the law presses
+    again from where it is, and a lambda >= 0 counts as a loss only once it has.
 The caller freezes the controller's integrators while it is not controlling.
 """
 
@@ -98,10 +101,7 @@ class SafetySupervisor:
                 f"off the surface: r_f = {np.round(constraint, 6).tolist()} m beyond {limits.constraint_tolerance:g} m"
             )
         if self.contact is ContactState.LOST:
-            return "contact_lost", (
-                f"contact lost: lambda = {np.round(normal_force, 3).tolist()} N (not pressing; it resumes once "
-                f"lambda <= -{limits.contact_threshold:g} N again)"
-            )
+            return "contact_lost", f"contact lost: lambda = {np.round(normal_force, 3).tolist()} N (not pressing)"
         return None
 
     def supervise(
@@ -128,10 +128,8 @@ class SafetySupervisor:
             )
         entered, resumed = None, False
         if self.fault is None and faults:
-            kind, self.fault = faults[0]
-            self.counts.entries[kind] = self.counts.entries.get(kind, 0) + 1
+            self.enter_safe(*faults[0])
             entered = self.fault
-            self.clean_samples = 0
         elif self.fault is not None:
             self.clean_samples = 0 if faults else self.clean_samples + 1
             if self.clean_samples >= limits.resume_samples:
@@ -161,5 +159,6 @@ class SafetySupervisor:
         if self.fault is not None:
             return False
         self.fault = reason
+        self.contact = ContactState.NOT_YET
         self.counts.entries[kind] = self.counts.entries.get(kind, 0) + 1
         return True

@@ -256,6 +256,9 @@ def trajectory_schema(shared: dict[str, Any]) -> dict[str, Spec]:
         "horizon": Spec("float", 1.0, minimum=1e-9, doc="ROS: each /reference message spans this long (s)"),
         "point_stride": Spec("int", 1, minimum=1, doc="ROS: sample times between two points of /reference"),
         "required_subscribers": Spec("int", 1, minimum=0, doc="ROS: /reference subscribers needed before publishing"),
+        "max_stamp_lead": Spec(
+            "float", 0.05, minimum=0.0, doc="ROS: ignore joint states stamped this far ahead of the node's clock (s)"
+        ),
     }
     paper = {
         "motion": (_PAPER_MOTION, [_PAPER_MOTION], [0.5 * math.pi]),

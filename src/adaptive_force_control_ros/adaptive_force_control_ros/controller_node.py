@@ -34,7 +34,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
-from adaptive_force_control.controller import ControllerSignals, Measurement
+from adaptive_force_control.controller import ControllerSignals, EstimatorState, Measurement
 from adaptive_force_control.experiment import supervise
 from adaptive_force_control.input_pairing import Health, InputPairing, Level
 from adaptive_force_control.input_validation import (
@@ -466,6 +466,7 @@ class ControllerNode(StoppableNode):
                 **{f"safety.entries.{kind}": n for kind, n in counts.entries.items()},
             }
         )
+        values.update(estimator_values(self.controller.estimator_state(), self.estimate_names))
         for name, _, _ in WATCHED_INPUTS:
             received = self.received_ns.get(name)
             values[f"watchdog.{name}_age_s"] = None if received is None else (now - received) * 1e-9
@@ -503,6 +504,27 @@ class ControllerNode(StoppableNode):
         if health.level is not Level.OK:
             self.warn(health.message, health.level)
         self.last_level = health.level
+
+
+def estimator_values(state: EstimatorState, names: list[str]) -> dict[str, object]:
+    """The estimator's state for /diagnostics: law, frozen, each estimate with its bounds and clip count
+    (``names``: beta_1 .. beta_k, then mu per constraint)."""
+    values: dict[str, object] = {"estimator.law": f"{state.law}, no covariance", "estimator.frozen": state.frozen}
+    columns = zip(
+        np.concatenate([state.parameter_estimate, state.friction_estimate]),
+        np.concatenate([state.parameter_bounds.lower, state.friction_bounds.lower]),
+        np.concatenate([state.parameter_bounds.upper, state.friction_bounds.upper]),
+        np.concatenate([state.parameter_at_lower, state.friction_at_lower]),
+        np.concatenate([state.parameter_at_upper, state.friction_at_upper]),
+        np.concatenate([state.parameter_clip_count, state.friction_clip_count]),
+        strict=True,
+    )
+    for name, (value, lower, upper, at_lower, at_upper, clipped) in zip(names, columns, strict=True):
+        side = "at lower" if at_lower else "at upper" if at_upper else "inside"
+        values[f"estimator.{name}"] = float(value)
+        values[f"estimator.{name}.bounds"] = f"[{lower:g}, {upper:g}] ({side})"
+        values[f"estimator.{name}.clipped"] = int(clipped)
+    return values
 
 
 def format_value(value: object) -> str:

@@ -13,10 +13,14 @@ controller always holds at least half a horizon ahead of it.
 
 from __future__ import annotations
 
+import math
+import time
+
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from adaptive_force_control.input_validation import InputLimits, RejectedInputError, check_stamp
 from adaptive_force_control.reference_trajectory import sample_on_grid
 from adaptive_force_control.scenario import SHARED_SCHEMA, TRAJECTORY_NODE, build_trajectory, trajectory_schema
 from adaptive_force_control.trajectory import Reference
@@ -27,6 +31,8 @@ from .ros_parameters import declare, declare_and_validate
 
 #: the node needs only the newest state's stamp
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE)
+#: wall seconds between two warnings about ignored states
+WARNING_PERIOD = 2.0
 
 
 class TrajectoryNode(StoppableNode):
@@ -46,6 +52,10 @@ class TrajectoryNode(StoppableNode):
         self.newest_ns: int | None = None
         self.published_until: int | None = None  # last knot sent
         self.waiting_logged = False
+        lead = params["max_stamp_lead"]
+        self.stamp_limits = InputLimits(math.inf, math.inf, math.inf, max_stamp_lead=lead, max_stamp_age=0.0)
+        self.rejected = 0
+        self.last_warning = -math.inf
         # wall-clock timer: publishes what is due once /reference has its subscribers
         self.create_timer(0.02, self.publish_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -54,7 +64,18 @@ class TrajectoryNode(StoppableNode):
         )
 
     def on_joint_state(self, msg: interface.JointState) -> None:
+        """Only the stamp is used: one far ahead of the node's clock is refused (it would carry the
+        reference away from the robot's time)."""
         stamp = interface.from_stamp(msg.header.stamp)
+        try:
+            check_stamp(stamp, self.get_clock().now().nanoseconds, self.stamp_limits, "joint state")
+        except RejectedInputError as error:
+            self.rejected += 1
+            now = time.monotonic()
+            if now - self.last_warning >= WARNING_PERIOD:
+                self.last_warning = now
+                self.get_logger().warning(f"ignored a joint state ({self.rejected} in all): {error.reason}")
+            return
         if self.start_ns is None:
             self.start_ns = stamp + round(self.params["start_delay"] * 1e9)
             self.get_logger().info(
