@@ -100,6 +100,10 @@ def wrench_force(
     """The force (x, y, z) of a wrench in one of ``frames``, finite and within the sensor's range."""
     if frame_id not in frames:
         raise RejectedInputError("frame", f"wrench frame '{frame_id}' is none of {list(frames)}")
+    if len(force) != 3 or len(torque) != 3:
+        raise RejectedInputError(
+            "size", f"wrench has {len(force)} force and {len(torque)} torque components (needs 3 and 3)"
+        )
     values = np.array([*force, *torque], dtype=float)
     if not np.all(np.isfinite(values)):
         raise RejectedInputError("non_finite", f"wrench is not finite ({values.tolist()})")
