@@ -136,6 +136,8 @@ class SafetySupervisor:
             self.clean_samples = 0 if faults else self.clean_samples + 1
             if self.clean_samples >= limits.resume_samples:
                 self.fault, resumed = None, True
+                # the safe torque was commanded until now (also after an enter_safe with no sample since)
+                self.previous = np.array(safe_torque, dtype=float)
         if self.fault is not None:
             self.counts.safe_samples += 1
             self.previous = np.array(safe_torque, dtype=float)
