@@ -174,20 +174,22 @@ def test_contact_is_only_lost_after_it_was_established():
 
 
 def test_contact_loss_safe_state_and_resumption_sample():
-    """lambda >= 0 after contact starts the safe state (rates discarded, safe torque); lambda <= -threshold
-    again is the first clean sample and control resumes at the resume_samples-th clean one."""
+    """lambda >= 0 after contact starts the safe state (rates discarded, safe torque); the safe state
+    re-arms the contact check (its torque releases the force on purpose), so the samples after it are
+    clean while the tool stays on the surface, and control resumes at the resume_samples-th of them."""
     supervisor, controller = SafetySupervisor(limits()), StandInController()
-    forces = [OFF, PRESSING, PRESSING, np.array([1e-9]), TOUCHING, PRESSING, PRESSING, PRESSING, PRESSING]
+    forces = [OFF, PRESSING, PRESSING, np.array([1e-9]), TOUCHING, OFF, PRESSING, PRESSING, PRESSING]
     commands = run_forces(supervisor, controller, forces)
-    assert [c.controlling for c in commands] == [True, True, True, False, False, False, False, True, True]
+    assert [c.controlling for c in commands] == [True, True, True, False, False, False, True, True, True]
     assert [i for i, c in enumerate(commands) if c.entered] == [3]
     assert "contact lost" in commands[3].entered
-    assert [i for i, c in enumerate(commands) if c.resumed] == [7]
-    assert all(c.torque.tolist() == SAFE.tolist() for c in commands[3:7])
-    assert all(c.torque.tolist() == LAW.tolist() for c in commands[7:])
-    assert controller.discards == 4
-    assert supervisor.counts.safe_samples == 4
+    assert [i for i, c in enumerate(commands) if c.resumed] == [6]
+    assert all(c.torque.tolist() == SAFE.tolist() for c in commands[3:6])
+    assert all(c.torque.tolist() == LAW.tolist() for c in commands[6:])
+    assert controller.discards == 3
+    assert supervisor.counts.safe_samples == 3
     assert supervisor.counts.entries == {"contact_lost": 1}
+    assert supervisor.contact is ContactState.IN_CONTACT  # pressing again after the resumption
 
 
 def test_a_fault_during_the_resume_count_restarts_it():

@@ -107,7 +107,8 @@ def wrench_force(
     values = np.array([*force, *torque], dtype=float)
     if not np.all(np.isfinite(values)):
         raise RejectedInputError("non_finite", f"wrench is not finite ({values.tolist()})")
-    magnitude = float(np.linalg.norm(values[:3]))
+    largest = float(np.max(np.abs(values[:3])))  # (a norm of 1e300 would overflow)
+    magnitude = largest if largest > limits.max_force else float(np.linalg.norm(values[:3]))
     if magnitude > limits.max_force:
         raise RejectedInputError(
             "out_of_range", f"|F| = {magnitude:.6g} N is beyond the sensor's {limits.max_force:g} N"

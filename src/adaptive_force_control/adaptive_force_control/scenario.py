@@ -115,13 +115,16 @@ PLANT_SCHEMA: dict[str, Spec] = {
         "bool", False, doc="free_running: publish /clock and stamp in sim time; false: no /clock, system-time stamps"
     ),
     "driver.command_timeout": Spec(
-        "float", 0.1, minimum=0.0, doc="free_running: wall seconds without a command that count as command loss"
+        "float",
+        0.05,
+        minimum=0.0,
+        doc="realtime, free_running: wall seconds without a valid command that count as command loss",
     ),
     "driver.on_command_loss": Spec(
         "str",
-        "hold",
+        "zero",
         choices=COMMAND_LOSS_ACTIONS,
-        doc="free_running: on command loss hold the last torque or apply zero",
+        doc="realtime, free_running: on command loss apply zero torque (a driver's safety stop) or hold the last",
     ),
 }
 
