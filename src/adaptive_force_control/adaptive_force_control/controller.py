@@ -23,6 +23,7 @@ from enum import StrEnum
 import numpy as np
 
 from . import small_linalg
+from .force_filter import FirstOrderLowPass
 from .robot_model import RobotModel
 from .surface import ConstraintSurface, normal_component
 from .task_space import (
@@ -138,8 +139,10 @@ class AdaptiveForceMotionController:
         sign_at_rest: SignAtRest = SignAtRest.ZERO,
         slip_deadband: float = 0.0,
         min_singular_value: float = 1e-6,
+        force_filter: FirstOrderLowPass | None = None,
     ):
         self.model = model
+        self.force_filter = force_filter  # None: the measured contact force is used as it is
         self.surface = surface
         self.gains = gains
         self.sample_time = float(sample_time)
@@ -168,6 +171,11 @@ class AdaptiveForceMotionController:
         """
         if self._pending_rates is not None:
             self._integrate(self.sample_time if interval is None else interval)
+        if self.force_filter is not None:
+            filtered = self.force_filter.filter(
+                measurement.contact_force, self.sample_time if interval is None else interval
+            )
+            measurement = Measurement(measurement.position, measurement.velocity, filtered)
         g = self.gains
         m = self.m
         kin = task_kinematics(

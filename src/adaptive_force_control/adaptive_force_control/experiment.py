@@ -4,6 +4,11 @@ Sample order (the same as the ROS graph in lockstep): at t_k the plant reports q
 and the contact force under the torque still held from the previous sample, the
 controller computes the torque from them and the reference at t_k, and the plant holds
 that torque until t_{k+1}.
+
+With the plant's sensor chain on (``sensing.*``), the controller sees what the lockstep
+simulator would publish (lockstep_sensing): corrupted, delayed or missing measurements; a
+sample with nothing to compute holds the torque, and only computed samples are rows. The
+plant's true values at those rows are in ``RunResult.truth``.
 """
 
 from __future__ import annotations
@@ -16,9 +21,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controller import Measurement
+from .lockstep_sensing import LockstepSensing
 from .plant import PlantFaultError
-from .scenario import Scenario, build_controller, build_model, build_plant, build_surface, build_trajectory
+from .scenario import (
+    Scenario,
+    build_controller,
+    build_model,
+    build_plant,
+    build_sensing,
+    build_surface,
+    build_trajectory,
+)
 from .task_space import SingularJacobianError
 
 #: per-sample columns: name -> number of entries is taken from the data
@@ -53,6 +66,8 @@ class RunResult:
     message: str = ""
     fault_time: float | None = None
     reversals: list[float] = field(default_factory=list)
+    #: with sensing on: the plant's true normal_force, force_error and motion_error at each row
+    truth: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def time(self) -> np.ndarray:
@@ -81,21 +96,35 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
     plant = build_plant(scenario.plant, model, surface)
     controller = build_controller(scenario.controller, model, surface)
     trajectory = build_trajectory(scenario.trajectory)
+    sensing = LockstepSensing(
+        build_sensing(scenario.plant, model, surface),
+        model,
+        scenario.sample_time,
+        scenario.plant["sensor.mounting_angle"],
+        scenario.controller["sensor.mounting_angle"],
+        scenario.controller["max_sample_interval"],
+    )
+    if scenario.plant["sensing.tare_at_start"]:
+        sensing.tare_wrench(plant.measure())
+    truth: dict[str, list] = {"normal_force": [], "force_error": [], "motion_error": []}
     steps = round(scenario.duration / scenario.sample_time)
     rows: dict[str, list] = {name: [] for name in SERIES_ORDER}
     termination, message, fault_time = "completed", "", None
     for k in range(steps + 1):
         try:
             measured = plant.measure()
-            reference = trajectory.at(measured.time)
-            output = controller.step(
-                Measurement(measured.position, measured.velocity, measured.contact_force), reference
-            )
+            sensed = sensing.receive(measured)
+            if sensed is None:  # no command answers this sample: the plant holds its torque
+                if k < steps:
+                    plant.step(plant.torque)
+                continue
+            reference = trajectory.at(sensed.reference_time)
+            output = controller.step(sensed.measurement, reference, sensed.interval)
             signals = output.signals
             row = {
-                "time": measured.time,
-                "q": measured.position,
-                "qd": measured.velocity,
+                "time": sensed.time,
+                "q": sensed.measurement.position,
+                "qd": sensed.measurement.velocity,
                 "torque": output.torque,
                 "motion": signals.motion,
                 "motion_velocity": signals.motion_velocity,
@@ -103,7 +132,7 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
                 "motion_velocity_reference": reference.motion_velocity,
                 "normal_force": signals.normal_force,
                 "normal_force_reference": reference.normal_force,
-                "contact_force": measured.contact_force,
+                "contact_force": sensed.measurement.contact_force,
                 "motion_error": signals.motion_error,
                 "force_error": signals.force_error,
                 "sliding_vector": signals.sliding_vector,
@@ -113,6 +142,11 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
             }
             for name, value in row.items():
                 rows[name].append(value)
+            if sensing.chain.enabled:
+                true_motion = surface.task_coordinates(model.forward_kinematics(sensed.truth.position))
+                truth["normal_force"].append(sensed.truth.normal_force)
+                truth["force_error"].append(sensed.truth.normal_force - reference.normal_force)
+                truth["motion_error"].append(true_motion[surface.constraint_count :] - reference.motion)
             if progress is not None:
                 progress(measured.time, scenario.duration)
             if k < steps:
@@ -123,7 +157,8 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
             fault_time = getattr(fault, "time", rows["time"][-1] if rows["time"] else 0.0)
             break
     series = {name: np.array(values, dtype=float) for name, values in rows.items()}
-    return RunResult(scenario.name, series, termination, message, fault_time, list(plant.reversals))
+    true_series = {name: np.array(values, dtype=float) for name, values in truth.items() if values}
+    return RunResult(scenario.name, series, termination, message, fault_time, list(plant.reversals), true_series)
 
 
 def _run_quietly_or_not(scenario: Scenario, quiet: bool) -> RunResult:

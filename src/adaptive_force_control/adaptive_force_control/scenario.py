@@ -22,10 +22,12 @@ from .controller import (
     FrictionCompensation,
     SignAtRest,
 )
+from .force_filter import FirstOrderLowPass
 from .parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
 from .plant import ConstrainedPlant, state_on_surface
 from .robot_model import RobotModel
 from .scara import ELBOW_BRANCHES, ScaraRobot
+from .sensing import SensorChain, settings_from_parameters
 from .sensor_schedule import COMMAND_LOSS_ACTIONS
 from .surface import ConstraintSurface, Semicircle
 from .task_space import inertia_basis, task_kinematics
@@ -70,6 +72,23 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "initial_normal_force": Spec("float[]", [0.0], doc="preload lambda held by the torque before t = 0 (N)"),
     "unilateral_contact": Spec("bool", True, doc="stop the run if the surface would have to pull"),
     "min_jacobian_singular_value": Spec("float", 1e-3, minimum=0.0),
+    # the sensor chain (sensing.py; all off by default): read by the in-process runner and every mode
+    "sensing.seed": Spec("int", 0, minimum=0, doc="seed of the sensing noise and drops"),
+    "sensing.position_noise": Spec("float", 0.0, minimum=0.0, doc="std of the Gaussian noise on each q (rad)"),
+    "sensing.velocity_noise": Spec("float", 0.0, minimum=0.0, doc="std of the Gaussian noise on each dq/dt (rad/s)"),
+    "sensing.force_noise": Spec(
+        "float", 0.0, minimum=0.0, doc="std of the Gaussian noise on each force component, sensor frame (N)"
+    ),
+    "sensing.position_bias": Spec("float[]", [0.0, 0.0], doc="constant bias on q, one per joint (rad)"),
+    "sensing.force_bias": Spec("float[]", [0.0, 0.0], doc="constant force bias (x, y) in the sensor frame (N)"),
+    "sensing.delay": Spec(
+        "int", 0, minimum=0, doc="each reading arrives this many samples of its stream late, stamped when sampled"
+    ),
+    "sensing.joint_state_drop": Spec("float", 0.0, minimum=0.0, doc="probability in [0, 1) that a joint state is lost"),
+    "sensing.wrench_drop": Spec("float", 0.0, minimum=0.0, doc="probability in [0, 1) that a wrench is lost"),
+    "sensing.tare_at_start": Spec(
+        "bool", False, doc="tare the force sensor before t = 0 (clean when initial_normal_force is 0)"
+    ),
     # ROS node only (the in-process runner ignores these):
     "mode": Spec(
         "str",
@@ -135,6 +154,9 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     "sign_at_rest": Spec("str", "zero", choices=tuple(v.value for v in SignAtRest), doc="sgn(0) in Y_mu"),
     "slip_deadband": Spec("float", 0.0, minimum=0.0, doc="sliding speed (m/s) at or below which sgn = sgn(0)"),
     "min_jacobian_singular_value": Spec("float", 1e-6, minimum=0.0),
+    "force_filter_cutoff": Spec(
+        "float", 0.0, minimum=0.0, doc="first-order low-pass on the measured contact force, cutoff (Hz); 0 = off"
+    ),
     # ROS node only (the in-process runner ignores these):
     "required_command_subscribers": Spec("int", 1, minimum=0, doc="ROS: command subscribers needed before t = 0"),
     "required_monitor_subscribers": Spec("int", 0, minimum=0, doc="ROS: ~/estimates, ~/signals subscribers needed"),
@@ -148,7 +170,8 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
         "float",
         0.02,
         minimum=1e-9,
-        doc="ROS: (18), (23)-(24) integrate over the measured interval between computed samples, at most this (s)",
+        doc="ROS (and in-process with sensing drops or delay): (18), (23)-(24) integrate over the measured interval "
+        "between computed samples, at most this (s)",
     ),
     "diagnostics_period": Spec("float", 0.25, minimum=0.01, doc="ROS: wall seconds between /diagnostics reports"),
 }
@@ -253,6 +276,11 @@ def build_plant(params: dict[str, Any], model: RobotModel, surface: ConstraintSu
     )
 
 
+def build_sensing(params: dict[str, Any], model: RobotModel, surface: ConstraintSurface) -> SensorChain:
+    """The plant's sensor chain (an exact pass-through with the default, all-off, settings)."""
+    return SensorChain(settings_from_parameters(params), model.dof, surface.dimension)
+
+
 def build_controller(
     params: dict[str, Any], model: RobotModel, surface: ConstraintSurface
 ) -> AdaptiveForceMotionController:
@@ -280,6 +308,7 @@ def build_controller(
         sign_at_rest=SignAtRest(params["sign_at_rest"]),
         slip_deadband=params["slip_deadband"],
         min_singular_value=params["min_jacobian_singular_value"],
+        force_filter=FirstOrderLowPass(params["force_filter_cutoff"]) if params["force_filter_cutoff"] > 0.0 else None,
     )
 
 
@@ -307,8 +336,16 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 "initial_motion": n - m,
                 "initial_motion_velocity": n - m,
                 "initial_normal_force": m,
+                "sensing.position_bias": n,
+                "sensing.force_bias": surface.dimension,
             },
         )
+        for name in ("sensing.joint_state_drop", "sensing.wrench_drop"):
+            if not params[name] < 1.0:
+                raise ConfigError(
+                    f"{node}.{name}: a drop probability must be in [0, 1) (1 would lose every message), "
+                    f"got {params[name]!r}"
+                )
         # the free-running driver's rates and jitter (checked in every mode: they are values of the file)
         rates = ("driver.physics_rate", "driver.joint_state_rate", "driver.wrench_rate")
         for name in rates:
