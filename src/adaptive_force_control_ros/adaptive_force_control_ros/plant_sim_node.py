@@ -15,6 +15,15 @@ not; joint states and wrenches are sampled on their own (optionally jittered) sc
 stamps are system time, or sim time with /clock (driver.publish_clock); the newest
 command is applied, and on command loss held or replaced by zero. It also publishes the
 plant's ground truth on ~/ground_truth.
+
+Sensing (``sensing.*``, off by default; the core's sensing.SensorChain): in every mode the
+joint states and wrenches pass through the sensor chain (bias, noise, delay in samples of
+their own stream with honest stamps, dropped messages). In lockstep a sample whose joint
+state or wrench does not arrive (the first ``sensing.delay`` samples, a dropped message)
+cannot be answered: the simulator holds the torque it applies for that sample and advances
+without waiting (the rule of lockstep_sensing, which the in-process runner follows too).
+``~/tare_wrench`` (std_srvs/Trigger) zeroes the force sensor at the present load, as a real
+sensor's tare does; its reply says what true load was on the sensor then.
 """
 
 from __future__ import annotations
@@ -32,17 +41,21 @@ from rclpy.clock import Clock, ClockType
 from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 
 from adaptive_force_control.metrics import spread
 from adaptive_force_control.plant import PlantFaultError, PlantMeasurement
+from adaptive_force_control.robot_model import RobotModel
 from adaptive_force_control.scenario import (
     PLANT_NODE,
     PLANT_SCHEMA,
     SHARED_SCHEMA,
     build_model,
     build_plant,
+    build_sensing,
     build_surface,
 )
+from adaptive_force_control.sensing import SensorChain
 from adaptive_force_control.sensor_frames import sensor_reading
 from adaptive_force_control.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule, rate_period_ns
 from adaptive_force_control.task_space import SingularJacobianError
@@ -65,6 +78,8 @@ MAX_CATCH_UP = 0.05
 SKIP_WARNING_PERIOD = 1.0
 #: free-running: the plant's true task coordinates, normal force and applied torque (relative name)
 GROUND_TRUTH_TOPIC = "~/ground_truth"
+#: the force sensor's tare (std_srvs/Trigger; relative name)
+TARE_SERVICE = "~/tare_wrench"
 
 
 def missing_sensor_subscribers(params: dict, state_pub: Publisher, wrench_pub: Publisher) -> list[str]:
@@ -79,6 +94,14 @@ def missing_sensor_subscribers(params: dict, state_pub: Publisher, wrench_pub: P
     return missing
 
 
+def tare_wrench(
+    sensing: SensorChain, model: RobotModel, measured: PlantMeasurement, mounting_angle: float
+) -> Trigger.Response:
+    """Tare the simulated force sensor at the plant's present load; the reply names that load."""
+    reading = sensor_reading(model, measured.position, measured.contact_force, mounting_angle)
+    return Trigger.Response(success=True, message=f"t = {measured.time:.4f} s: {sensing.tare_wrench(reading)}")
+
+
 class PlantSimNode(StoppableNode):
     def __init__(self) -> None:
         super().__init__(PLANT_NODE)
@@ -89,7 +112,10 @@ class PlantSimNode(StoppableNode):
             self.driver = FreeRunningDriver(self, params)
             return
         self.model = build_model(params)
-        self.plant = build_plant(params, self.model, build_surface(params))
+        surface = build_surface(params)
+        self.plant = build_plant(params, self.model, surface)
+        self.sensing = build_sensing(params, self.model, surface)
+        self.create_service(Trigger, TARE_SERVICE, self.on_tare)
         self.joints = params["joints"]
         self.period_ns = interface.sample_period_ns(params["sample_time"])
         self.stop_sample = round(params["stop_time"] / params["sample_time"]) if params["stop_time"] > 0 else None
@@ -140,9 +166,13 @@ class PlantSimNode(StoppableNode):
             return
         self.ready_timer.cancel()
         self.get_logger().info("graph ready: starting at t = 0")
-        self.publish_sample()
+        if self.params["sensing.tare_at_start"]:
+            self.get_logger().info(f"sensing.tare_at_start: {self.on_tare(None, Trigger.Response()).message}")
+        answered = self.publish_sample()
         if self.lockstep:
             self.create_timer(CLOCK_REPEAT_PERIOD, self.while_waiting)
+            if not answered:
+                self.advance(self.plant.torque)
         else:
             self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
 
@@ -165,40 +195,51 @@ class PlantSimNode(StoppableNode):
         self.advance(self.plant.torque if self.latest_command is None else self.latest_command)
 
     def advance(self, torque: np.ndarray) -> None:
-        if self.stop_sample is not None and self.sample >= self.stop_sample:
-            self.request_exit(0, f"simulated {self.sample * self.period_ns * 1e-9:.3f} s: done")
-            return
-        try:
-            self.plant.step(torque)
-        except (PlantFaultError, SingularJacobianError) as fault:
-            self.request_exit(PLANT_STOPPED, f"the simulated plant stopped the run: {fault}")
-            return
-        self.sample += 1
-        self.publish_sample()
+        """Hold ``torque`` for a sample and publish the next; in lockstep go on holding it over the
+        samples no command can answer (a reading missing)."""
+        while True:
+            if self.stop_sample is not None and self.sample >= self.stop_sample:
+                self.request_exit(0, f"simulated {self.sample * self.period_ns * 1e-9:.3f} s: done")
+                return
+            try:
+                self.plant.step(torque)
+            except (PlantFaultError, SingularJacobianError) as fault:
+                self.request_exit(PLANT_STOPPED, f"the simulated plant stopped the run: {fault}")
+                return
+            self.sample += 1
+            if self.publish_sample() or not self.lockstep:
+                return
 
-    def publish_sample(self) -> None:
-        """Sample k: joint state and the wrench under the torque still held, then /clock."""
+    def on_tare(self, _request: Trigger.Request | None, _response: Trigger.Response) -> Trigger.Response:
+        response = tare_wrench(self.sensing, self.model, self.plant.measure(), self.params["sensor.mounting_angle"])
+        self.get_logger().info(f"{TARE_SERVICE}: {response.message}")
+        return response
+
+    def publish_sample(self) -> bool:
+        """Sample k: the joint state and the wrench (under the torque still held) that arrive now
+        through the sensor chain, then /clock; whether both came, i.e. a command can answer it."""
         ns = self.sample * self.period_ns
         measured = self.plant.measure()
         reading = sensor_reading(
             self.model, measured.position, measured.contact_force, self.params["sensor.mounting_angle"]
         )
+        state = self.sensing.sample_state(ns, measured.position, measured.velocity, measured.applied_torque)
+        wrench = self.sensing.sample_wrench(ns, reading)
         self.published_wall.append(time.monotonic())
         # what the controller waits for first; /clock (for the trajectory's preview) after
-        self.state_pub.publish(
-            interface.joint_state_message(
-                ns, self.joints, measured.position, measured.velocity, measured.applied_torque
-            )
-        )
-        self.wrench_pub.publish(interface.wrench_message(ns, self.params["sensor.frame_id"], reading))
+        if state is not None:
+            self.state_pub.publish(interface.joint_state_message(state[0], self.joints, *state[1:]))
+        if wrench is not None:
+            self.wrench_pub.publish(interface.wrench_message(wrench[0], self.params["sensor.frame_id"], wrench[1]))
         self.clock_pub.publish(interface.clock_message(ns))
-        self.awaiting_command = True
+        self.awaiting_command = state is not None and wrench is not None
         self.waiting_since = time.monotonic()
         t = ns * 1e-9
         if t - self.last_progress >= self.params["progress_period"] - 1e-9:
             self.last_progress = t
             total = f" / {self.stop_sample * self.period_ns * 1e-9:.2f}" if self.stop_sample else ""
             self.get_logger().info(f"sim time {t:.2f}{total} s")
+        return self.awaiting_command
 
     def while_waiting(self) -> None:
         """Lockstep, no command yet: repeat the current /clock, and give up after command_timeout.
@@ -257,6 +298,7 @@ class FreeRunningDriver:
         self.logger = node.get_logger()
         self.model = build_model(params)
         self.surface = build_surface(params)
+        self.sensing = build_sensing(params, self.model, self.surface)
         rate = params["driver.physics_rate"]
         self.tick_ns = rate_period_ns(rate)
         # the plant's own sample: a fine grid on which commands take effect (the physics ticks pace the
@@ -300,6 +342,7 @@ class FreeRunningDriver:
         self.wrench_pub = node.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
         self.truth_pub = node.create_publisher(interface.JointState, GROUND_TRUTH_TOPIC, qos)
         self.command_sub = node.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
+        node.create_service(Trigger, TARE_SERVICE, self.on_tare)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.epoch_ns = 0
         self.started_wall = time.monotonic_ns()
@@ -359,6 +402,8 @@ class FreeRunningDriver:
         self.run_started_wall = time.monotonic_ns() - self.tick_ns // TIMER_PHASE_MARGIN
         self.epoch_ns = 0 if self.clock_pub else time.time_ns() - self.tick_ns // TIMER_PHASE_MARGIN
         self.pacer.start(self.run_started_wall)
+        if self.params["sensing.tare_at_start"]:
+            self.logger.info(f"sensing.tare_at_start: {self.on_tare(None, Trigger.Response()).message}")
         self.publish(*self.take(0))
 
     def raise_priority(self) -> None:
@@ -372,6 +417,11 @@ class FreeRunningDriver:
             self.logger.warning(f"could not change the driver's niceness by {change} ({error}): it runs as it is")
             return
         self.logger.info(f"driver niceness {niceness} (driver.nice = {change})")
+
+    def on_tare(self, _request: Trigger.Request | None, _response: Trigger.Response) -> Trigger.Response:
+        response = tare_wrench(self.sensing, self.model, self.plant.measure(), self.params["sensor.mounting_angle"])
+        self.logger.info(f"{TARE_SERVICE}: {response.message}")
+        return response
 
     # ----------------------------------------------------------------------- the loop
     def on_command(self, msg: Float64MultiArray) -> None:
@@ -505,15 +555,19 @@ class FreeRunningDriver:
             reading = sensor_reading(
                 self.model, measured.position, measured.contact_force, self.params["sensor.mounting_angle"]
             )
-            self.wrench_pub.publish(interface.wrench_message(ns, self.params["sensor.frame_id"], reading))
-            self.counts["wrenches"] += 1
+            wrench = self.sensing.sample_wrench(ns, reading)  # through the sensor chain: may be late or lost
+            if wrench is not None:
+                self.wrench_pub.publish(interface.wrench_message(wrench[0], self.params["sensor.frame_id"], wrench[1]))
+                self.counts["wrenches"] += 1
         if state_due:
             wall = time.monotonic_ns()
-            self.state_pub.publish(
-                interface.joint_state_message(
-                    ns, self.joints, measured.position, measured.velocity, measured.applied_torque
-                )
-            )
+            state = self.sensing.sample_state(ns, measured.position, measured.velocity, measured.applied_torque)
+            if state is not None:
+                self.state_pub.publish(interface.joint_state_message(state[0], self.joints, *state[1:]))
+                self.counts["states"] += 1
+                if self.keep_stats:
+                    self.state_stamps.append(state[0])
+                    self.state_walls.append(wall)
             x = self.model.forward_kinematics(measured.position)
             motion = self.surface.task_coordinates(x)[self.constraint_count :]
             self.truth_pub.publish(
@@ -521,10 +575,6 @@ class FreeRunningDriver:
                     ns, self.truth_names, [*motion, *measured.normal_force, *measured.applied_torque]
                 )
             )
-            self.counts["states"] += 1
-            if self.keep_stats:
-                self.state_stamps.append(ns)
-                self.state_walls.append(wall)
         t = sim_ns * 1e-9
         if t - self.last_progress >= self.params["progress_period"] - 1e-9:
             self.last_progress = t
