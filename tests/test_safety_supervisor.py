@@ -1,8 +1,9 @@
 """The safety supervisor (ROS-free) and its use in the in-process loop.
 
-Unit tests drive the supervisor sample by sample through experiment.supervise with a stand-in
-controller (it only records discarded rates), so the sample where the safe state starts and
-where control resumes can be counted. In-process tests run whole scenarios.
+Unit tests drive the supervisor sample by sample through supervised_control.SupervisedController
+with a stand-in controller (it returns a set torque and records discarded rates), so the sample
+where the safe state starts and where control resumes can be counted. In-process tests run
+whole scenarios.
 """
 
 from pathlib import Path
@@ -13,7 +14,7 @@ import pytest
 
 from adaptive_force_control import experiment
 from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.safety import ContactState, SafetyLimits, SafetySupervisor, TorqueLimitAction
+from adaptive_force_control.safety import ContactState, SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction
 from adaptive_force_control.scenario import (
     CONTROLLER_SCHEMA,
     RUNTIME_PARAMETERS,
@@ -25,8 +26,8 @@ from adaptive_force_control.scenario import (
     build_surface,
     load_scenario,
     override_scenario,
-    safe_torque,
 )
+from adaptive_force_control.supervised_control import SupervisedController
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 INTERVAL = 1.0 / 64  # with rate 64 N m/s one sample may change the torque by exactly 1 N m
@@ -51,19 +52,34 @@ def limits(**changes):
 
 
 class StandInController:
-    """Records which samples had their pending rates discarded."""
+    """Gives the output it is set to and records which samples had their pending rates discarded."""
+
+    sample_time = INTERVAL
 
     def __init__(self):
         self.discards = 0
+        self.output = None
+        self.parameter_estimate = np.zeros(3)
+
+    def step(self, measurement, reference, interval):
+        return self.output
 
     def discard_pending_rates(self):
         self.discards += 1
 
 
+#: the safe torque comes from the stand-in model's gravity, so that it differs from zero and from LAW
+STAND_IN_MODEL = SimpleNamespace(dof=2, gravity=lambda q, beta: SAFE)
+
+
 def sample(supervisor, controller, normal_force=PRESSING, constraint=ON_SURFACE, torque=LAW, faults=None):
-    """One sample through experiment.supervise."""
-    output = SimpleNamespace(torque=torque, signals=SimpleNamespace(normal_force=normal_force, constraint=constraint))
-    return experiment.supervise(supervisor, controller, output, SAFE, INTERVAL, faults)
+    """One sample through the SupervisedController (no blend on resuming: the stand-ins have no reference)."""
+    controller.output = SimpleNamespace(
+        torque=torque, signals=SimpleNamespace(normal_force=normal_force, constraint=constraint)
+    )
+    supervised = SupervisedController(controller, supervisor, STAND_IN_MODEL, SafeTorque.GRAVITY, 0.0)
+    measurement, reference = SimpleNamespace(position=np.zeros(2)), SimpleNamespace(time=0.0)
+    return supervised.step(measurement, reference, INTERVAL, faults).command
 
 
 def run_forces(supervisor, controller, forces, constraints=None):
@@ -125,17 +141,19 @@ def test_rate_limit_then_saturation():
 
 @pytest.mark.parametrize("entry", ["watchdog", "sample"])
 def test_resumed_control_is_rate_limited_from_the_safe_torque(entry):
-    """On resuming, the torque moves at most rate x interval from the safe torque that was commanded,
-    whether the safe state began at a sample or by enter_safe (a watchdog) with no sample since."""
+    """The safe state ends with a sample that still commands the safe torque; at the next the torque moves
+    at most rate x interval from it, whether the safe state began at a sample or by enter_safe (a watchdog)."""
     supervisor = SafetySupervisor(limits(torque_rate=np.array([64.0, 64.0]), resume_samples=1))
     supervisor.supervise(np.array([4.0, 4.0]), [], SAFE, INTERVAL)
     if entry == "watchdog":
         supervisor.enter_safe("stale_state", "no joint state")
     else:
         supervisor.supervise(np.array([4.0, 4.0]), [("stale_wrench", "no wrench")], SAFE, INTERVAL)
-    resumed = supervisor.supervise(np.array([4.0, 4.0]), [], SAFE, INTERVAL)
-    assert resumed.resumed
-    assert resumed.torque.tolist() == [1.5, 0.75]
+    last_safe = supervisor.supervise(np.array([4.0, 4.0]), [], SAFE, INTERVAL)
+    assert last_safe.resumed and not last_safe.controlling and last_safe.torque.tolist() == SAFE.tolist()
+    first = supervisor.supervise(np.array([4.0, 4.0]), [], SAFE, INTERVAL)
+    assert first.controlling
+    assert first.torque.tolist() == [1.5, 0.75]
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
@@ -176,30 +194,31 @@ def test_contact_is_only_lost_after_it_was_established():
 def test_contact_loss_safe_state_and_resumption_sample():
     """lambda >= 0 after contact starts the safe state (rates discarded, safe torque); the safe state
     re-arms the contact check (its torque releases the force on purpose), so the samples after it are
-    clean while the tool stays on the surface, and control resumes at the resume_samples-th of them."""
+    clean while the tool stays on the surface; the resume_samples-th of them ends the safe state, and
+    control resumes at the next."""
     supervisor, controller = SafetySupervisor(limits()), StandInController()
     forces = [OFF, PRESSING, PRESSING, np.array([1e-9]), TOUCHING, OFF, PRESSING, PRESSING, PRESSING]
     commands = run_forces(supervisor, controller, forces)
-    assert [c.controlling for c in commands] == [True, True, True, False, False, False, True, True, True]
+    assert [c.controlling for c in commands] == [True, True, True, False, False, False, False, True, True]
     assert [i for i, c in enumerate(commands) if c.entered] == [3]
     assert "contact lost" in commands[3].entered
     assert [i for i, c in enumerate(commands) if c.resumed] == [6]
-    assert all(c.torque.tolist() == SAFE.tolist() for c in commands[3:6])
-    assert all(c.torque.tolist() == LAW.tolist() for c in commands[6:])
-    assert controller.discards == 3
-    assert supervisor.counts.safe_samples == 3
+    assert all(c.torque.tolist() == SAFE.tolist() for c in commands[3:7])
+    assert all(c.torque.tolist() == LAW.tolist() for c in commands[7:])
+    assert controller.discards == 4
+    assert supervisor.counts.safe_samples == 4
     assert supervisor.counts.entries == {"contact_lost": 1}
     assert supervisor.contact is ContactState.IN_CONTACT  # pressing again after the resumption
 
 
 def test_a_fault_during_the_resume_count_restarts_it():
     """Two clean samples, then a fault (off the surface) while in the safe state: the count starts
-    again, so control resumes three clean samples after that fault; the entry is counted once."""
+    again, so the third clean sample after that fault ends the safe state; the entry is counted once."""
     supervisor, controller = SafetySupervisor(limits()), StandInController()
-    forces = [PRESSING, OFF] + [PRESSING] * 6
-    constraints = [ON_SURFACE] * 4 + [np.array([-0.02])] + [ON_SURFACE] * 3
+    forces = [PRESSING, OFF] + [PRESSING] * 7
+    constraints = [ON_SURFACE] * 4 + [np.array([-0.02])] + [ON_SURFACE] * 4
     commands = run_forces(supervisor, controller, forces, constraints)
-    assert [c.controlling for c in commands] == [True, False, False, False, False, False, False, True]
+    assert [c.controlling for c in commands] == [True, False, False, False, False, False, False, False, True]
     assert [i for i, c in enumerate(commands) if c.resumed] == [7]
     assert supervisor.counts.entries == {"contact_lost": 1}
 
@@ -243,7 +262,7 @@ def test_caller_faults_and_watchdog_entries():
     sample(supervisor, controller)
     sample(supervisor, controller)
     assert supervisor.enter_safe("stale_state", "no state") is False
-    assert [sample(supervisor, controller).controlling for _ in range(3)] == [False, False, True]
+    assert [sample(supervisor, controller).controlling for _ in range(4)] == [False, False, False, True]
     assert supervisor.enter_safe("stale_state", "no state") is True
     assert supervisor.fault == "no state"
     assert supervisor.counts.entries == {"stale_wrench": 1, "stale_state": 1}
@@ -302,9 +321,12 @@ def test_bad_safety_parameters_are_refused(change):
 def test_safe_torque_is_zero_or_the_estimated_gravity():
     """safety.safe_torque = zero gives zeros; gravity gives g(q) with the estimated parameters."""
     model = SimpleNamespace(dof=2, gravity=lambda q, beta: q * beta[:2])
-    q, beta = np.array([2.0, 3.0]), np.array([0.5, -1.0, 7.0])
-    assert safe_torque({"safety.safe_torque": "zero"}, model, q, beta).tolist() == [0.0, 0.0]
-    assert safe_torque({"safety.safe_torque": "gravity"}, model, q, beta).tolist() == [1.0, -3.0]
+    controller = SimpleNamespace(parameter_estimate=np.array([0.5, -1.0, 7.0]))
+    q = np.array([2.0, 3.0])
+    zero = SupervisedController(controller, SafetySupervisor(limits()), model, SafeTorque.ZERO, 1.0)
+    gravity = SupervisedController(controller, SafetySupervisor(limits()), model, SafeTorque.GRAVITY, 1.0)
+    assert zero.safe_torque(q).tolist() == [0.0, 0.0]
+    assert gravity.safe_torque(q).tolist() == [1.0, -3.0]
 
 
 def test_runtime_parameters_cover_the_safety_groups_and_nothing_structural():
@@ -313,7 +335,7 @@ def test_runtime_parameters_cover_the_safety_groups_and_nothing_structural():
     grouped = {
         name for name in CONTROLLER_SCHEMA if name.split(".")[0] in ("limits", "safety", "watchdog", "validation")
     }
-    assert len(grouped) == 16
+    assert len(grouped) == 17
     assert grouped <= RUNTIME_PARAMETERS
     assert set(RUNTIME_PARAMETERS) <= set(CONTROLLER_SCHEMA)
     for structural in ("initial_parameters", "estimated_parameters", "friction_compensation", "state_queue_depth"):

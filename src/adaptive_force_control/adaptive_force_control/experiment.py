@@ -21,20 +21,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controller import AdaptiveForceMotionController, ControlOutput
 from .lockstep_sensing import LockstepSensing
 from .plant import PlantFaultError
-from .safety import SafetySupervisor, SupervisedTorque
 from .scenario import (
     Scenario,
-    build_controller,
     build_model,
     build_plant,
-    build_safety_limits,
     build_sensing,
+    build_supervised_controller,
     build_surface,
     build_trajectory,
-    safe_torque,
 )
 from .task_space import SingularJacobianError
 
@@ -98,9 +94,7 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
     model = build_model(scenario.plant)
     surface = build_surface(scenario.plant)
     plant = build_plant(scenario.plant, model, surface)
-    params = scenario.controller
-    controller = build_controller(params, model, surface)
-    supervisor = SafetySupervisor(build_safety_limits(params))
+    supervised = build_supervised_controller(scenario.controller, model, surface)
     trajectory = build_trajectory(scenario.trajectory)
     sensing = LockstepSensing(
         build_sensing(scenario.plant, model, surface),
@@ -125,15 +119,10 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
                     plant.step(plant.torque)
                 continue
             reference = trajectory.at(sensed.reference_time)
-            output = controller.step(sensed.measurement, reference, sensed.interval)
-            signals = output.signals
-            command = supervise(
-                supervisor,
-                controller,
-                output,
-                safe_torque(params, model, sensed.measurement.position, signals.parameter_estimate),
-                scenario.sample_time if sensed.interval is None else sensed.interval,
-            )
+            stepped = supervised.step(sensed.measurement, reference, sensed.interval)
+            if stepped.output is None:  # in one process the law's failure ends the run
+                raise SingularJacobianError(supervised.supervisor.fault)
+            signals, command, reference = stepped.output.signals, stepped.command, stepped.reference
             row = {
                 "time": sensed.time,
                 "q": sensed.measurement.position,
@@ -172,26 +161,6 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
     series = {name: np.array(values, dtype=float) for name, values in rows.items()}
     true_series = {name: np.array(values, dtype=float) for name, values in truth.items() if values}
     return RunResult(scenario.name, series, termination, message, fault_time, list(plant.reversals), true_series)
-
-
-def supervise(
-    supervisor: SafetySupervisor,
-    controller: AdaptiveForceMotionController,
-    output: ControlOutput,
-    safe: np.ndarray,
-    interval: float,
-    faults: list[tuple[str, str]] | None = None,
-) -> SupervisedTorque:
-    """The supervised command of one computed sample (safety.py's rule); the controller's
-    integrators do not take this sample while it is not controlling."""
-    found = list(faults or [])
-    contact = supervisor.contact_fault(output.signals.normal_force, output.signals.constraint)
-    if contact is not None:
-        found.append(contact)
-    command = supervisor.supervise(output.torque, found, safe, interval)
-    if not command.controlling:
-        controller.discard_pending_rates()
-    return command
 
 
 def _run_quietly_or_not(scenario: Scenario, quiet: bool) -> RunResult:

@@ -81,9 +81,9 @@ def check_joint_values(q: np.ndarray, qd: np.ndarray, limits: InputLimits) -> No
 def check_continuity(
     q: np.ndarray, stamp_ns: int, previous_q: np.ndarray, previous_ns: int, limits: InputLimits, min_interval: float
 ) -> None:
-    """q may have moved from the last accepted state at most max_joint_speed times the time between
-    them (at least ``min_interval``, the sample time): a joint cannot jump."""
-    elapsed = max((stamp_ns - previous_ns) / NS, min_interval)
+    """q may differ from the last accepted state's at most by max_joint_speed times the time between
+    their stamps (at least ``min_interval``, the sample time), either way: a joint cannot jump."""
+    elapsed = max(abs(stamp_ns - previous_ns) / NS, min_interval)
     allowed = limits.max_joint_speed * elapsed
     moved = float(np.max(np.abs(q - previous_q)))
     if moved > allowed:

@@ -10,10 +10,12 @@ One rule for every runner (in-process and the controller node), ROS-free:
     supervisor in the safe state: it outputs the safe torque the caller gives (zero, or
     the gravity torque) until ``resume_samples`` consecutive samples are free of faults
     (inputs fresh, the tool on the surface within the tolerance, the force within its
-    limit), then control resumes. The safe torque releases the contact force on purpose,
-    so entering the safe state re-arms the contact check as at the start: the law presses
-    again from where it is, and a lambda >= 0 counts as a loss only once it has.
-The caller freezes the controller's integrators while it is not controlling.
+    limit); control resumes at the sample after the last of them. The safe torque
+    releases the contact force on purpose, so entering the safe state re-arms the contact
+    check as at the start: the law presses again from where it is, and a lambda >= 0
+    counts as a loss only once it has.
+The caller (supervised_control) freezes the controller's integrators while it is not
+controlling, and brings the reference back smoothly when control resumes.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ class SupervisedTorque:
     controlling: bool  # False: the safe torque
     limited: bool  # the law's torque was saturated or rate-limited
     entered: str | None = None  # the fault that started the safe state at this sample
-    resumed: bool = False  # control resumed at this sample
+    resumed: bool = False  # the safe state ends with this sample: control resumes at the next
 
 
 @dataclass
@@ -76,6 +78,7 @@ class SafetySupervisor:
         self.counts = SafetyCounts()
         self.contact = ContactState.NOT_YET
         self.fault: str | None = None  # why it is in the safe state (None: controlling)
+        self.latest_fault: str | None = None  # the fault of the latest sample in the safe state
         self.clean_samples = 0
         self.previous: np.ndarray | None = None
 
@@ -87,7 +90,9 @@ class SafetySupervisor:
         """(kind, sentence) of a contact fault at this sample, or None; tracks the contact state."""
         limits = self.limits
         pressing = bool(np.all(normal_force <= -limits.contact_threshold))
-        if self.contact is not ContactState.IN_CONTACT and pressing:
+        if self.fault is not None:
+            pass  # the safe torque is releasing the contact: the check is armed again once control resumes
+        elif self.contact is not ContactState.IN_CONTACT and pressing:
             self.contact = ContactState.IN_CONTACT
         elif self.contact is ContactState.IN_CONTACT and np.any(normal_force >= 0.0):
             self.contact = ContactState.LOST
@@ -132,14 +137,14 @@ class SafetySupervisor:
             entered = self.fault
         elif self.fault is not None:
             self.clean_samples = 0 if faults else self.clean_samples + 1
+            self.latest_fault = faults[0][1] if faults else None
             if self.clean_samples >= limits.resume_samples:
+                # the last safe sample: control resumes at the next one (from the safe torque)
                 self.fault, resumed = None, True
-                # the safe torque was commanded until now (also after an enter_safe with no sample since)
-                self.previous = np.array(safe_torque, dtype=float)
-        if self.fault is not None:
+        if self.fault is not None or resumed:
             self.counts.safe_samples += 1
             self.previous = np.array(safe_torque, dtype=float)
-            return SupervisedTorque(self.previous, False, False, entered)
+            return SupervisedTorque(self.previous, False, False, entered, resumed)
         torque = np.array(law_torque, dtype=float)
         limited = False
         if self.previous is not None and np.any(limits.torque_rate > 0.0):

@@ -29,10 +29,11 @@ from .input_validation import InputLimits
 from .parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
 from .plant import ConstrainedPlant, state_on_surface
 from .robot_model import RobotModel
-from .safety import SafeTorque, SafetyLimits, TorqueLimitAction
+from .safety import SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction
 from .scara import ELBOW_BRANCHES, ScaraRobot
 from .sensing import SensorChain, settings_from_parameters
 from .sensor_schedule import COMMAND_LOSS_ACTIONS
+from .supervised_control import SupervisedController
 from .surface import ConstraintSurface, Semicircle
 from .task_space import inertia_basis, task_kinematics
 from .trajectory import Harmonics, TaskTrajectory
@@ -135,7 +136,7 @@ PLANT_SCHEMA: dict[str, Spec] = {
     ),
     "driver.command_timeout": Spec(
         "float",
-        0.05,
+        0.04,
         minimum=0.0,
         doc="realtime, free_running: wall seconds without a valid command that count as command loss",
     ),
@@ -193,7 +194,7 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     ),
     "diagnostics_period": Spec("float", 0.25, minimum=0.01, doc="ROS: wall seconds between /diagnostics reports"),
     "state_queue_depth": Spec(
-        "int", 10, minimum=1, doc="ROS: /joint_states queue; every message is validated, only the newest computed"
+        "int", 100, minimum=1, doc="ROS: /joint_states queue; every message is validated, only the newest computed"
     ),
     # safety (both runners): limits on the command, contact checks, the safe state
     "limits.torque": Spec("float[]", [50.0, 50.0], minimum=0.0, doc="per-joint torque limit (N m)"),
@@ -217,6 +218,12 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     ),
     "safety.resume_samples": Spec(
         "int", 10, minimum=1, doc="consecutive fault-free samples before control resumes from the safe state"
+    ),
+    "safety.resume_blend_time": Spec(
+        "float",
+        1.0,
+        minimum=0.0,
+        doc="on resuming, the reference starts where the robot is and joins the trajectory over this long (s)",
     ),
     # ROS node only: watchdogs on the inputs (ages on the node's clock; 0: off)
     "watchdog.state_age": Spec("float", 0.05, minimum=0.0, doc="ROS: safe state when no joint state for this long (s)"),
@@ -406,11 +413,17 @@ def build_input_limits(params: dict[str, Any]) -> InputLimits:
     )
 
 
-def safe_torque(params: dict[str, Any], model: RobotModel, q: np.ndarray, parameter_estimate: np.ndarray) -> np.ndarray:
-    """The safe state's torque: zero, or g(q) of (1) with the estimated parameters."""
-    if SafeTorque(params["safety.safe_torque"]) is SafeTorque.GRAVITY:
-        return model.gravity(q, parameter_estimate)
-    return np.zeros(model.dof)
+def build_supervised_controller(
+    params: dict[str, Any], model: RobotModel, surface: ConstraintSurface
+) -> SupervisedController:
+    """The controller under its safety supervisor, as every runner uses it."""
+    return SupervisedController(
+        build_controller(params, model, surface),
+        SafetySupervisor(build_safety_limits(params)),
+        model,
+        SafeTorque(params["safety.safe_torque"]),
+        params["safety.resume_blend_time"],
+    )
 
 
 def apply_runtime_settings(controller: AdaptiveForceMotionController, params: dict[str, Any]) -> None:

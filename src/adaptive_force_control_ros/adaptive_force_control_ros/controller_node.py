@@ -35,7 +35,6 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
 from adaptive_force_control.controller import ControllerSignals, EstimatorState, Measurement
-from adaptive_force_control.experiment import supervise
 from adaptive_force_control.input_pairing import Health, InputPairing, Level
 from adaptive_force_control.input_validation import (
     RejectedInputError,
@@ -49,23 +48,21 @@ from adaptive_force_control.input_validation import (
 from adaptive_force_control.metrics import spread
 from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control.reference_trajectory import NS, TrajectoryError
-from adaptive_force_control.safety import SafetySupervisor
+from adaptive_force_control.safety import SafeTorque
 from adaptive_force_control.scenario import (
     CONTROLLER_NODE,
     CONTROLLER_SCHEMA,
     RUNTIME_PARAMETERS,
     SHARED_SCHEMA,
     apply_runtime_settings,
-    build_controller,
     build_input_limits,
     build_model,
     build_safety_limits,
+    build_supervised_controller,
     build_surface,
-    safe_torque,
     validate_node,
 )
 from adaptive_force_control.sensor_frames import contact_force_from_sensor
-from adaptive_force_control.task_space import SingularJacobianError
 from adaptive_force_control.trajectory import Reference
 
 from . import interface
@@ -140,8 +137,9 @@ class ControllerNode(StoppableNode):
         self.params = params
         self.model = build_model(params)
         self.surface = build_surface(params)
-        self.controller = build_controller(params, self.model, self.surface)
-        self.supervisor = SafetySupervisor(build_safety_limits(params))
+        self.supervised = build_supervised_controller(params, self.model, self.surface)
+        self.controller = self.supervised.controller
+        self.supervisor = self.supervised.supervisor
         self.input_limits = build_input_limits(params)
         self.joints = params["joints"]
         self.constraints = params["task.constraint_coordinates"]
@@ -163,10 +161,18 @@ class ControllerNode(StoppableNode):
             history=HistoryPolicy.KEEP_LAST, depth=params["state_queue_depth"], reliability=ReliabilityPolicy.RELIABLE
         )
         self.state_sub = self.create_subscription(
-            interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, state_qos
+            interface.JointState, interface.JOINT_STATES_TOPIC, self.on_input, state_qos
         )
-        self.create_subscription(interface.WrenchStamped, interface.WRENCH_TOPIC, self.on_wrench, qos)
-        self.create_subscription(interface.JointTrajectory, interface.REFERENCE_TOPIC, self.on_reference, qos)
+        wrench_sub = self.create_subscription(interface.WrenchStamped, interface.WRENCH_TOPIC, self.on_input, qos)
+        reference_sub = self.create_subscription(
+            interface.JointTrajectory, interface.REFERENCE_TOPIC, self.on_input, qos
+        )
+        #: taken in this order before each computation: a state never overtakes what was sent before it
+        self.inputs = (
+            (reference_sub, interface.JointTrajectory, self.accept_reference),
+            (wrench_sub, interface.WrenchStamped, self.accept_wrench),
+            (self.state_sub, interface.JointState, self.accept_state),
+        )
         self.create_service(SetBool, "~/freeze_adaptation", self.on_freeze_adaptation)
         self.create_service(Trigger, "~/reset_estimates", self.on_reset_estimates)
         self.outputs_ready = False
@@ -202,13 +208,22 @@ class ControllerNode(StoppableNode):
         kinds[error.kind] = kinds.get(error.kind, 0) + 1
         self.warn(f"rejected a {topic} message ({error.kind}): {error.reason}")
 
-    def on_joint_state(self, msg: interface.JointState) -> None:
-        """Validate this state and every one queued behind it, then compute the newest."""
-        self.accept_state(msg)
-        with self.state_sub.handle:
-            while (taken := self.state_sub.handle.take_message(interface.JointState, False)) is not None:
-                self.accept_state(taken[0])
+    def on_input(self, msg: interface.JointState | interface.WrenchStamped | interface.JointTrajectory) -> None:
+        """Any input: it and everything waiting behind it are validated, then the newest state computed."""
+        accept = {
+            interface.JointState: self.accept_state,
+            interface.WrenchStamped: self.accept_wrench,
+            interface.JointTrajectory: self.accept_reference,
+        }[type(msg)]
+        accept(msg)
         self.compute()
+
+    def take_waiting(self) -> None:
+        """Every input message waiting in the subscriptions, taken now rather than one callback each."""
+        for subscription, kind, accept in self.inputs:
+            with subscription.handle:
+                while (taken := subscription.handle.take_message(kind, False)) is not None:
+                    accept(taken[0])
 
     def accept_state(self, msg: interface.JointState) -> None:
         received = time.monotonic()
@@ -219,7 +234,7 @@ class ControllerNode(StoppableNode):
             q, qd = joint_state_values(msg.name, msg.position, msg.velocity, self.joints)
             check_joint_values(q, qd, limits)
             check_stamp(stamp, now, limits, "joint state")
-            if self.last_state is not None and stamp > self.last_state[0]:
+            if self.last_state is not None:
                 check_continuity(q, stamp, self.last_state[1], self.last_state[0], limits, self.params["sample_time"])
         except RejectedInputError as error:
             self.reject(interface.JOINT_STATES_TOPIC, error)
@@ -230,7 +245,7 @@ class ControllerNode(StoppableNode):
             self.last_state = (stamp, q)
             self.received_ns["state"] = now
 
-    def on_wrench(self, msg: interface.WrenchStamped) -> None:
+    def accept_wrench(self, msg: interface.WrenchStamped) -> None:
         now = self.now_ns()
         stamp = interface.from_stamp(msg.header.stamp)
         frames = (self.params["sensor.frame_id"], self.params["task.frame_id"])
@@ -249,9 +264,8 @@ class ControllerNode(StoppableNode):
             return
         self.received_ns["wrench"] = now
         self.pairing.add_wrench(stamp, (msg.header.frame_id, force[: self.surface.dimension]))
-        self.compute()
 
-    def on_reference(self, msg: interface.JointTrajectory) -> None:
+    def accept_reference(self, msg: interface.JointTrajectory) -> None:
         try:
             try:
                 trajectory = reference_from_message(msg, self.constraints, self.motions)
@@ -263,7 +277,6 @@ class ControllerNode(StoppableNode):
             return
         self.received_ns["reference"] = self.now_ns()
         self.pairing.add_reference(trajectory)
-        self.compute()
 
     def contact_force(self, frame: str, reading: np.ndarray, q: np.ndarray) -> np.ndarray:
         if frame == self.params["task.frame_id"]:
@@ -283,7 +296,8 @@ class ControllerNode(StoppableNode):
 
     # ------------------------------------------------------------------ watchdogs
     def stale_inputs(self, now_ns: int) -> list[tuple[str, str]]:
-        """(kind, sentence) for each watched input older than its age limit (once it has been received)."""
+        """(kind, sentence) for each watched input older than its age limit (once it has been received),
+        and for a reference that no longer reaches the newest state."""
         stale = []
         for name, topic, key in WATCHED_INPUTS:
             limit = self.params[key]
@@ -292,6 +306,15 @@ class ControllerNode(StoppableNode):
             age = (now_ns - self.received_ns[name]) * 1e-9
             if age > limit:
                 stale.append((f"stale_{name}", f"no valid {topic} for {age:.3f} s (watchdog {key} = {limit:g} s)"))
+        end, newest = self.pairing.references.end_ns(), self.pairing.newest_state_ns
+        if end is not None and newest is not None and newest > end:
+            stale.append(
+                (
+                    "stale_reference",
+                    f"the {interface.REFERENCE_TOPIC} trajectory ends {(newest - end) / NS:.3f} s before the newest "
+                    "joint state",
+                )
+            )
         return stale
 
     def watch_inputs(self) -> None:
@@ -301,8 +324,7 @@ class ControllerNode(StoppableNode):
             return
         now = self.now_ns()
         stale = self.stale_inputs(now)
-        if stale and self.supervisor.enter_safe(*stale[0]):
-            self.controller.discard_pending_rates()
+        if stale and self.supervised.watchdog_fault(*stale[0]):
             self.on_safe_entry(stale[0][1], now)
             self.publish_safe_torque()
         elif not self.supervisor.controlling and any(kind == "stale_state" for kind, _ in stale):
@@ -310,7 +332,7 @@ class ControllerNode(StoppableNode):
 
     def safe_torque(self) -> np.ndarray:
         q = self.last_state[1] if self.last_state is not None else np.zeros(self.model.dof)
-        return safe_torque(self.params, self.model, q, self.controller.parameter_estimate)
+        return self.supervised.safe_torque(q)
 
     def publish_safe_torque(self) -> None:
         self.command_pub.publish(interface.command_message(self.safe_torque()))
@@ -324,32 +346,26 @@ class ControllerNode(StoppableNode):
 
     # ------------------------------------------------------------------ the loop
     def compute(self) -> None:
-        """Run the law for the newest joint state once the timing rule has paired its inputs; in the
-        safe state a state that cannot be paired is answered with the safe torque."""
+        """Run the law for the newest joint state once the timing rule has paired its inputs; in a
+        safe state for a stale input a state that cannot be paired is answered with the safe torque."""
         if self.exit_request is not None or not self.subscribers_ready():
             return
+        self.take_waiting()
         sample = self.pairing.next_sample()
         if sample is None:
-            if not self.supervisor.controlling and self.pairing.take_pending() is not None:
+            # safe because an input is stale: the pending state will not pair, so it is answered now
+            stale = not self.supervisor.controlling and self.stale_inputs(self.now_ns())
+            if stale and self.pairing.take_pending() is not None:
                 self.publish_safe_torque()
             return
         q, qd, received = sample.state
         frame, reading = sample.wrench
         force = self.contact_force(frame, reading, q)
         now = self.now_ns()
-        faults = self.stale_inputs(now)
-        interval = self.params["sample_time"] if sample.interval is None else sample.interval
-        try:
-            output = self.controller.step(Measurement(q, qd, force), sample.reference, sample.interval)
-        except SingularJacobianError as error:
-            output = None
-            faults.append(("law", f"t = {sample.stamp_ns * 1e-9:.4f} s: {error}"))
-        safe = safe_torque(self.params, self.model, q, self.controller.parameter_estimate)
-        if output is None:
-            self.controller.discard_pending_rates()
-            command = self.supervisor.supervise(None, faults, safe, interval)
-        else:
-            command = supervise(self.supervisor, self.controller, output, safe, interval, faults)
+        stepped = self.supervised.step(
+            Measurement(q, qd, force), sample.reference, sample.interval, self.stale_inputs(now)
+        )
+        command = stepped.command
         self.command_pub.publish(interface.command_message(command.torque))
         self.processing.append(time.monotonic() - received)
         self.latencies.append((now - sample.stamp_ns) * 1e-9)
@@ -357,10 +373,13 @@ class ControllerNode(StoppableNode):
             self.on_safe_entry(command.entered, now)
         if command.resumed:
             away = (now - self.safe_since_ns) * 1e-9 if self.safe_since_ns is not None else 0.0
-            self.get_logger().info(f"control resumed after {away:.3f} s in the safe state")
-        if output is None:
+            self.get_logger().info(
+                f"control resumed after {away:.3f} s in the safe state; the reference joins the trajectory over "
+                f"{self.params['safety.resume_blend_time']:g} s"
+            )
+        if stepped.output is None:
             return
-        signals = output.signals
+        signals = stepped.output.signals
         self.estimates_pub.publish(
             interface.named_values_message(
                 sample.stamp_ns, self.estimate_names, [*signals.parameter_estimate, *signals.friction_estimate]
@@ -370,7 +389,7 @@ class ControllerNode(StoppableNode):
             interface.named_values_message(
                 sample.stamp_ns,
                 self.signal_names,
-                signal_values(signals, sample.reference, force, command.torque, command.controlling),
+                signal_values(signals, stepped.reference, force, command.torque, command.controlling),
             )
         )
 
@@ -411,6 +430,8 @@ class ControllerNode(StoppableNode):
         self.params = validated
         apply_runtime_settings(self.controller, validated)
         self.supervisor.limits = build_safety_limits(validated)
+        self.supervised.safe_kind = SafeTorque(validated["safety.safe_torque"])
+        self.supervised.blend_time = validated["safety.resume_blend_time"]
         self.input_limits = build_input_limits(validated)
         self.pairing.skew_ns = round(validated["wrench_skew"] * NS)
         self.pairing.max_interval = validated["max_sample_interval"]
@@ -475,7 +496,8 @@ class ControllerNode(StoppableNode):
             level = Level.ERROR
             message = (
                 f"SAFE STATE ({self.params['safety.safe_torque']} torque): {supervisor.fault}; "
-                f"{supervisor.clean_samples}/{self.params['safety.resume_samples']} fault-free samples to resume; "
+                f"{supervisor.clean_samples}/{self.params['safety.resume_samples']} fault-free samples to resume"
+                + (f" (latest sample: {supervisor.latest_fault}); " if supervisor.latest_fault else "; ")
                 + message
             )
         if self.rejected and level is Level.OK:

@@ -5,11 +5,12 @@ Publishes /clock, /joint_states (position, velocity, effort = applied torque) an
 /effort_controller/commands (ros2_control forward-command order: the ``joints`` parameter).
 
 Lockstep mode: sample k is published, then the simulator waits for the one command that
-answers it, holds it for one sample and publishes sample k + 1. Real-time mode: sample 0
-waits, brakes on, for the first command (so the nodes may start in any order); from then
-a wall timer advances one sample per period with the newest command received (zero-order
-hold), and, like a driver's safety controller, stops applying a command older than
-driver.command_timeout (driver.on_command_loss: zero torque, or hold it).
+answers it, holds it for one sample and publishes sample k + 1. Real-time mode: until the
+first command the brakes hold the robot at t = 0 and sample 0 is sent again every 0.1 s
+(so the nodes may start in any order, and a first message lost costs nothing); from the
+first command on, a wall timer advances one sample per period with the newest command
+received (zero-order hold), and, like a driver's safety controller, it stops applying a
+command older than driver.command_timeout (driver.on_command_loss: zero torque, or hold it).
 Every command is validated first (size, finite, within ``effort_limits``): a bad one is
 refused, counted and logged, and the plant goes on with what it applied.
 
@@ -160,7 +161,7 @@ class PlantSimNode(StoppableNode):
         self.watchdog = CommandWatchdog(
             self.plant.torque, round(params["driver.command_timeout"] * 1e9), params["driver.on_command_loss"]
         )
-        self.realtime_timer = None
+        self.braked = not self.lockstep  # real time: the robot is held until the first command
         self.started_wall = time.monotonic()
         self.last_progress = -np.inf
         self.published_wall: list[float] = []
@@ -200,7 +201,7 @@ class PlantSimNode(StoppableNode):
         self.ready_timer.cancel()
         self.get_logger().info(
             "graph ready: starting at t = 0"
-            + ("" if self.lockstep else " (brakes on until the first command; then on the wall clock)")
+            + ("" if self.lockstep else " on the wall clock (brakes on until the first command)")
         )
         if self.params["sensing.tare_at_start"]:
             self.get_logger().info(f"sensing.tare_at_start: {self.on_tare(None, Trigger.Response()).message}")
@@ -210,7 +211,7 @@ class PlantSimNode(StoppableNode):
             if self.lockstep:
                 self.advance(self.plant.torque)
             else:
-                self.start_wall_clock()
+                self.release_brakes("the first reading is late or lost")
 
     # ----------------------------------------------------------------------- the loop
     def on_command(self, msg: Float64MultiArray) -> None:
@@ -227,17 +228,19 @@ class PlantSimNode(StoppableNode):
         gap = self.watchdog.receive(torque, time.monotonic_ns())
         if gap is not None:
             self.get_logger().warning(f"commands resumed after {gap * 1e-9:.3f} s without one")
-        if self.awaiting_command and (self.lockstep or self.realtime_timer is None):
+        if self.braked:
+            self.release_brakes("first command")
+            self.advance(torque)
+        elif self.lockstep and self.awaiting_command:
             self.awaiting_command = False
-            if not self.lockstep:
-                self.get_logger().info("first command: brakes off")
-                self.start_wall_clock()
             self.advance(torque)
 
-    def start_wall_clock(self) -> None:
-        """Real time: one sample per period from now on."""
-        self.get_logger().info("running on the wall clock")
-        self.realtime_timer = self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
+    def release_brakes(self, why: str) -> None:
+        """Real time: from now on one sample per period of the wall clock."""
+        self.braked = False
+        self.awaiting_command = False
+        self.get_logger().info(f"{why}: brakes off, running on the wall clock")
+        self.create_timer(self.period_ns * 1e-9, self.realtime_tick)
 
     def realtime_tick(self) -> None:
         torque, lost = self.watchdog.torque(time.monotonic_ns())
@@ -270,9 +273,10 @@ class PlantSimNode(StoppableNode):
         self.get_logger().info(f"{TARE_SERVICE}: {response.message}")
         return response
 
-    def publish_sample(self) -> bool:
+    def publish_sample(self, repeat: bool = False) -> bool:
         """Sample k: the joint state and the wrench (under the torque still held) that arrive now
-        through the sensor chain, then /clock; whether both came, i.e. a command can answer it."""
+        through the sensor chain, then /clock; whether both came, i.e. a command can answer it.
+        ``repeat``: sample k once more (not counted in the figures, the wait goes on)."""
         ns = self.sample * self.period_ns
         measured = self.plant.measure()
         reading = sensor_reading(
@@ -280,7 +284,8 @@ class PlantSimNode(StoppableNode):
         )
         state = self.sensing.sample_state(ns, measured.position, measured.velocity, measured.applied_torque)
         wrench = self.sensing.sample_wrench(ns, reading)
-        self.published_wall.append(time.monotonic())
+        if not repeat:
+            self.published_wall.append(time.monotonic())
         # what the controller waits for first; /clock (for the trajectory's preview) after
         if state is not None:
             self.state_pub.publish(interface.joint_state_message(state[0], self.joints, *state[1:]))
@@ -288,6 +293,8 @@ class PlantSimNode(StoppableNode):
             self.wrench_pub.publish(interface.wrench_message(wrench[0], self.params["sensor.frame_id"], wrench[1]))
         self.clock_pub.publish(interface.clock_message(ns))
         self.awaiting_command = state is not None and wrench is not None
+        if repeat:
+            return self.awaiting_command
         self.waiting_since = time.monotonic()
         t = ns * 1e-9
         if t - self.last_progress >= self.params["progress_period"] - 1e-9:
@@ -297,16 +304,20 @@ class PlantSimNode(StoppableNode):
         return self.awaiting_command
 
     def while_waiting(self) -> None:
-        """Lockstep, no command yet: repeat the current /clock, and give up after command_timeout.
+        """No command yet: repeat the current /clock (lockstep) or the whole sample (real time, brakes
+        on), and give up after command_timeout.
 
         A node whose /clock subscription matched after this sample's clock was sent (rclpy's
         own time-source readers make the subscriber count ambiguous) learns the time from
         the repetition instead of waiting forever for a clock that would never come.
         """
         waited = time.monotonic() - self.waiting_since
-        if not self.awaiting_command or waited < CLOCK_REPEAT_PERIOD or self.realtime_timer is not None:
+        if not self.awaiting_command or waited < CLOCK_REPEAT_PERIOD:
             return
-        self.clock_pub.publish(interface.clock_message(self.sample * self.period_ns))
+        if self.braked:  # real time, before the first command: the whole sample again
+            self.publish_sample(repeat=True)
+        else:
+            self.clock_pub.publish(interface.clock_message(self.sample * self.period_ns))
         if waited > self.params["command_timeout"]:
             self.request_exit(
                 1,

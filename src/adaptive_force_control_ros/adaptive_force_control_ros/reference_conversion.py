@@ -22,9 +22,7 @@ def stamp_ns(stamp: Any) -> int:
     return stamp.sec * NS + stamp.nanosec
 
 
-def reference_from_message(
-    msg: Any, constraint_names: Sequence[str], motion_names: Sequence[str]
-) -> SampledTrajectory:
+def reference_from_message(msg: Any, constraint_names: Sequence[str], motion_names: Sequence[str]) -> SampledTrajectory:
     """The task trajectory of the message, matched by task-coordinate name; TrajectoryError if unusable."""
     index = {name: i for i, name in enumerate(msg.joint_names)}
     missing = [name for name in [*constraint_names, *motion_names] if name not in index]
