@@ -228,6 +228,9 @@ done
 # joint states: controller, trajectory (the motion starts at the first one), recorder; wrench:
 # controller, recorder; /clock: the recorder (a free-running driver publishes none)
 driver=()
+# The rehearsal shares two CPUs with the whole graph, where command gaps of 40 ms (the default
+# command timeout, 8 samples) happen now and then: it stops applying a command after 0.1 s.
+[ "$mode" = free_running ] && driver+=(-p driver.command_timeout:=0.1)
 [ -n "$jitter" ] && driver+=(-p "driver.joint_state_jitter:=$jitter")
 $sim_clock && driver+=(-p driver.publish_clock:=true)
 stop_time="$("$PY" -c "print($planned + $settle)")"

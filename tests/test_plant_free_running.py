@@ -350,9 +350,10 @@ def test_malformed_commands_are_refused_and_the_robot_goes_on(tmp_path, monkeypa
     assert len(after_bad) > 50
     assert all(effort == command.tolist() for _, _, effort in after_bad)
     text = log.read_text()
-    assert "refused a command with 3 torques, expected 2" in text
+    assert "refused a command (size): command has 3 torques, expected 2" in text
     stats = json.loads((tmp_path / "stats.json").read_text())
     assert stats["commands_rejected"] == 4 and stats["commands"] == len(probe.sent)
+    assert stats["commands_refused.size"] == 2 and stats["commands_refused.non_finite"] == 2
 
 
 def test_bad_driver_parameter_ends_the_node_naming_the_key(tmp_path):

@@ -74,7 +74,7 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 #: wall seconds between two log lines about the same trouble
 WARNING_PERIOD = 2.0
 #: wall seconds between two watchdog checks
-WATCHDOG_PERIOD = 0.005
+WATCHDOG_PERIOD = 0.01
 #: the inputs a watchdog watches: name, topic, age parameter
 WATCHED_INPUTS = (
     ("state", interface.JOINT_STATES_TOPIC, "watchdog.state_age"),
