@@ -199,8 +199,13 @@ background_nice=0
 [ "$mode" = free_running ] && background_nice=5
 NODE_NICE=$background_nice start_node recorder recorder --ros-args -p "output:=$out/run.mcap" \
   -p "use_sim_time:=$sim_time"
+# On the wall clock (realtime, free running) this shared machine stalls the graph for tens of
+# milliseconds now and then: the watchdogs here are 0.2 s (the defaults, 0.05 s, are for a robot
+# whose controller has its CPU), and the simulator stops applying a command after 0.1 s.
+watchdogs=()
+[ "$mode" != lockstep ] && watchdogs=(-p watchdog.state_age:=0.2 -p watchdog.wrench_age:=0.2)
 start_node adaptive_controller adaptive_controller "${params[@]}" -p "use_sim_time:=$sim_time" \
-  -p required_command_subscribers:=2 -p required_monitor_subscribers:=1
+  -p required_command_subscribers:=2 -p required_monitor_subscribers:=1 "${watchdogs[@]}"
 # A free-running "robot" presses and settles at the motion's initial point for a second before
 # the motion starts (the reference holds it meanwhile), as one starts a real robot's motion.
 settle=0.0
@@ -228,9 +233,7 @@ done
 # joint states: controller, trajectory (the motion starts at the first one), recorder; wrench:
 # controller, recorder; /clock: the recorder (a free-running driver publishes none)
 driver=()
-# The rehearsal shares two CPUs with the whole graph, where command gaps of 40 ms (the default
-# command timeout, 8 samples) happen now and then: it stops applying a command after 0.1 s.
-[ "$mode" = free_running ] && driver+=(-p driver.command_timeout:=0.1)
+[ "$mode" != lockstep ] && driver+=(-p driver.command_timeout:=0.1)
 [ -n "$jitter" ] && driver+=(-p "driver.joint_state_jitter:=$jitter")
 $sim_clock && driver+=(-p driver.publish_clock:=true)
 stop_time="$("$PY" -c "print($planned + $settle)")"

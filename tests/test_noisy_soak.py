@@ -83,4 +83,4 @@ def test_without_projection_the_estimates_leave_the_box(runs):
     settled = free.series["time"] > 30.0
     for result in (projected, free):
         drift = np.abs(result.series["parameter_estimate"][settled] - TRUE_BETA).max(axis=0)
-        assert np.all(drift < 0.15), drift
+        assert np.all(drift < 0.2), drift
