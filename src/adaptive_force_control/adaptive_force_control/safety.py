@@ -90,12 +90,12 @@ class SafetySupervisor:
         """(kind, sentence) of a contact fault at this sample, or None; tracks the contact state."""
         limits = self.limits
         pressing = bool(np.all(normal_force <= -limits.contact_threshold))
-        if self.fault is not None:
-            pass  # the safe torque is releasing the contact: the check is armed again once control resumes
-        elif self.contact is not ContactState.IN_CONTACT and pressing:
-            self.contact = ContactState.IN_CONTACT
-        elif self.contact is ContactState.IN_CONTACT and np.any(normal_force >= 0.0):
-            self.contact = ContactState.LOST
+        # while safe the safe torque releases the contact: the check is armed again once control resumes
+        if self.fault is None:
+            if self.contact is not ContactState.IN_CONTACT and pressing:
+                self.contact = ContactState.IN_CONTACT
+            elif self.contact is ContactState.IN_CONTACT and np.any(normal_force >= 0.0):
+                self.contact = ContactState.LOST
         if np.any(np.abs(normal_force) > limits.contact_force):
             return "contact_force", (
                 f"contact force lambda = {np.round(normal_force, 3).tolist()} N beyond the limit "
@@ -158,7 +158,7 @@ class SafetySupervisor:
             self.counts.saturated += 1
             limited, torque = True, saturated
         self.previous = torque
-        return SupervisedTorque(torque, True, limited, None, resumed)
+        return SupervisedTorque(torque, True, limited)
 
     def enter_safe(self, kind: str, reason: str) -> bool:
         """Fault found outside a sample (a watchdog); True if this starts the safe state."""

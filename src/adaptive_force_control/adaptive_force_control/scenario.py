@@ -442,6 +442,14 @@ def apply_runtime_settings(controller: AdaptiveForceMotionController, params: di
     )[0]
 
 
+def apply_supervised_settings(supervised: SupervisedController, params: dict[str, Any]) -> None:
+    """The RUNTIME_PARAMETERS of the controller and of its supervisor, from validated ``params``."""
+    apply_runtime_settings(supervised.controller, params)
+    supervised.supervisor.limits = build_safety_limits(params)
+    supervised.safe_kind = SafeTorque(params["safety.safe_torque"])
+    supervised.blend_time = params["safety.resume_blend_time"]
+
+
 def build_estimate_bounds(params: dict[str, Any]) -> tuple[EstimateBounds, EstimateBounds]:
     """The boxes beta_hat and mu_hat are projected onto."""
     return (

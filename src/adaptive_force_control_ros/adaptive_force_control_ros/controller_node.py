@@ -48,16 +48,14 @@ from adaptive_force_control.input_validation import (
 from adaptive_force_control.metrics import spread
 from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control.reference_trajectory import NS, TrajectoryError
-from adaptive_force_control.safety import SafeTorque
 from adaptive_force_control.scenario import (
     CONTROLLER_NODE,
     CONTROLLER_SCHEMA,
     RUNTIME_PARAMETERS,
     SHARED_SCHEMA,
-    apply_runtime_settings,
+    apply_supervised_settings,
     build_input_limits,
     build_model,
-    build_safety_limits,
     build_supervised_controller,
     build_surface,
     validate_node,
@@ -173,6 +171,7 @@ class ControllerNode(StoppableNode):
             (wrench_sub, interface.WrenchStamped, self.accept_wrench),
             (self.state_sub, interface.JointState, self.accept_state),
         )
+        self.accept_by_type = {kind: accept for _, kind, accept in self.inputs}
         self.create_service(SetBool, "~/freeze_adaptation", self.on_freeze_adaptation)
         self.create_service(Trigger, "~/reset_estimates", self.on_reset_estimates)
         self.outputs_ready = False
@@ -210,12 +209,7 @@ class ControllerNode(StoppableNode):
 
     def on_input(self, msg: interface.JointState | interface.WrenchStamped | interface.JointTrajectory) -> None:
         """Any input: it and everything waiting behind it are validated, then the newest state computed."""
-        accept = {
-            interface.JointState: self.accept_state,
-            interface.WrenchStamped: self.accept_wrench,
-            interface.JointTrajectory: self.accept_reference,
-        }[type(msg)]
-        accept(msg)
+        self.accept_by_type[type(msg)](msg)
         self.compute()
 
     def take_waiting(self) -> None:
@@ -428,10 +422,7 @@ class ControllerNode(StoppableNode):
         except ConfigError as error:
             return self.refuse(str(error))
         self.params = validated
-        apply_runtime_settings(self.controller, validated)
-        self.supervisor.limits = build_safety_limits(validated)
-        self.supervised.safe_kind = SafeTorque(validated["safety.safe_torque"])
-        self.supervised.blend_time = validated["safety.resume_blend_time"]
+        apply_supervised_settings(self.supervised, validated)
         self.input_limits = build_input_limits(validated)
         self.pairing.skew_ns = round(validated["wrench_skew"] * NS)
         self.pairing.max_interval = validated["max_sample_interval"]
@@ -516,9 +507,9 @@ class ControllerNode(StoppableNode):
             hardware_id=",".join(self.joints),
             values=[KeyValue(key=key, value=format_value(value)) for key, value in health.values.items()],
         )
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(array)
+        report = DiagnosticArray(status=[status])
+        report.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(report)
         if health.level is not self.last_level:
             self.last_warning = -np.inf  # a change is always logged
             if health.level is Level.OK:

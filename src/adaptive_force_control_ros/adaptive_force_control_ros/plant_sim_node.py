@@ -122,6 +122,16 @@ class CommandRefusals:
             )
 
 
+def command_loss(params: dict, watchdog: CommandWatchdog, torque: np.ndarray) -> str:
+    """What the simulator does now that its command is lost, in a sentence."""
+    action = (
+        "applying zero torque"
+        if watchdog.action == "zero"
+        else f"holding the last torque {np.round(torque, 6).tolist()}"
+    )
+    return f"no command for {params['driver.command_timeout']} s: {action}"
+
+
 def tare_wrench(
     sensing: SensorChain, model: RobotModel, measured: PlantMeasurement, mounting_angle: float
 ) -> Trigger.Response:
@@ -155,7 +165,6 @@ class PlantSimNode(StoppableNode):
         self.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
         self.sample = 0
         self.awaiting_command = False
-        self.latest_command: np.ndarray | None = None
         self.effort_limits = np.array(params["effort_limits"])
         self.refusals = CommandRefusals(self.get_logger())
         self.watchdog = CommandWatchdog(
@@ -224,7 +233,6 @@ class PlantSimNode(StoppableNode):
         if self.answered < self.sample and self.published_wall:
             self.latencies.append(now - self.published_wall[-1])
             self.answered = self.sample
-        self.latest_command = torque
         gap = self.watchdog.receive(torque, time.monotonic_ns())
         if gap is not None:
             self.get_logger().warning(f"commands resumed after {gap * 1e-9:.3f} s without one")
@@ -245,10 +253,8 @@ class PlantSimNode(StoppableNode):
     def realtime_tick(self) -> None:
         torque, lost = self.watchdog.torque(time.monotonic_ns())
         if lost:
-            action = "applying zero torque" if self.watchdog.action == "zero" else "holding the last torque"
             self.get_logger().error(
-                f"t = {self.sample * self.period_ns * 1e-9:.3f} s: no command for "
-                f"{self.params['driver.command_timeout']} s: {action}"
+                f"t = {self.sample * self.period_ns * 1e-9:.3f} s: {command_loss(self.params, self.watchdog, torque)}"
             )
         self.advance(torque)
 
@@ -571,12 +577,7 @@ class FreeRunningDriver:
                     self.logger.warning(f"commands resumed after {gap * 1e-9:.3f} s without one")
             torque, lost = self.watchdog.torque(start_wall)
             if lost:
-                action = (
-                    "applying zero torque"
-                    if self.watchdog.action == "zero"
-                    else f"holding the last torque {np.round(torque, 6).tolist()}"
-                )
-                self.logger.warning(f"no command for {self.params['driver.command_timeout']} s: {action}")
+                self.logger.warning(command_loss(self.params, self.watchdog, torque))
             end = target
             if self.pending_commands:
                 end = min(end, self.first_sample_at(self.pending_commands[0][0]))
