@@ -20,6 +20,7 @@ from adaptive_force_control.input_validation import (
     check_reference,
     check_stamp,
     joint_state_values,
+    latest_known_ns,
     wrench_force,
 )
 from adaptive_force_control.reference_trajectory import NS, SampledTrajectory, TrajectoryError
@@ -293,3 +294,18 @@ def test_non_finite_command_is_refused(joint, bad):
 def test_command_beyond_the_effort_limits_is_refused(torque):
     """A torque one float beyond its joint's effort limit (or 1e300) is out of range."""
     assert "beyond the effort limits" in rejected("out_of_range", check_command, torque, 2, EFFORT)
+
+
+def test_latest_known_time_is_the_clock_or_a_later_accepted_stamp():
+    """A lagging clock (under /clock, after a stall) is overtaken by the newest accepted stamp, so the
+    next true sample is not refused as ahead; nothing accepted yet leaves the clock."""
+    assert latest_known_ns(5 * NS, None, None) == 5 * NS
+    assert latest_known_ns(5 * NS, 6 * NS, None) == 6 * NS
+    assert latest_known_ns(5 * NS, 4 * NS, 7 * NS) == 7 * NS
+    assert latest_known_ns(9 * NS, 6 * NS, 7 * NS) == 9 * NS
+    lagging, newest = 2 * NS, 2 * NS + 60_000_000  # the clock 60 ms behind the newest accepted state
+    following = newest + 5_000_000
+    with pytest.raises(RejectedInputError) as refused:
+        check_stamp(following, lagging, LIMITS, "joint state")
+    assert refused.value.kind == "stamp_ahead"
+    check_stamp(following, latest_known_ns(lagging, newest, None), LIMITS, "joint state")

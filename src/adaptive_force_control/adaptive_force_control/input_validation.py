@@ -117,17 +117,26 @@ def wrench_force(
 
 
 def check_stamp(stamp_ns: int, now_ns: int, limits: InputLimits, what: str) -> None:
-    """A stamp near the node's clock: not far ahead of it (a stamp from the future would block every
-    later sample) and not far behind it."""
+    """A stamp near ``now_ns``, the latest time the node knows (see ``latest_known_ns``): not far ahead of
+    it (a stamp from the future would block every later sample) and not far behind it."""
     offset = (stamp_ns - now_ns) / NS
     if limits.max_stamp_lead > 0.0 and offset > limits.max_stamp_lead:
         raise RejectedInputError(
-            "stamp_ahead", f"{what} stamped {offset:.6g} s ahead of the clock (at most {limits.max_stamp_lead:g} s)"
+            "stamp_ahead",
+            f"{what} stamped {offset:.6g} s ahead of the latest time known (at most {limits.max_stamp_lead:g} s)",
         )
     if limits.max_stamp_age > 0.0 and -offset > limits.max_stamp_age:
         raise RejectedInputError(
-            "stamp_behind", f"{what} stamped {-offset:.6g} s behind the clock (at most {limits.max_stamp_age:g} s)"
+            "stamp_behind",
+            f"{what} stamped {-offset:.6g} s behind the latest time known (at most {limits.max_stamp_age:g} s)",
         )
+
+
+def latest_known_ns(clock_ns: int, *accepted_ns: int | None) -> int:
+    """The node's clock, or the newest stamp it has accepted if that is later: under /clock the
+    node's clock is only as fresh as the last clock message it has handled, and after a stall the
+    inputs queued behind it carry later stamps that are no less true."""
+    return max([clock_ns, *(stamp for stamp in accepted_ns if stamp is not None)])
 
 
 def check_reference(

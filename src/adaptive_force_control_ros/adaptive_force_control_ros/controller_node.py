@@ -43,6 +43,7 @@ from adaptive_force_control.input_validation import (
     check_reference,
     check_stamp,
     joint_state_values,
+    latest_known_ns,
     wrench_force,
 )
 from adaptive_force_control.metrics import spread
@@ -201,6 +202,10 @@ class ControllerNode(StoppableNode):
     def now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
+    def latest_known_ns(self, now_ns: int) -> int:
+        """What the stamp checks measure against: the clock, or the newest accepted state or wrench."""
+        return latest_known_ns(now_ns, self.pairing.newest_state_ns, self.pairing.newest_wrench_ns)
+
     def reject(self, topic: str, error: RejectedInputError) -> None:
         """A message that cannot be used: counted by kind, reported, never acted on."""
         kinds = self.rejected.setdefault(topic, {})
@@ -227,7 +232,7 @@ class ControllerNode(StoppableNode):
         try:
             q, qd = joint_state_values(msg.name, msg.position, msg.velocity, self.joints)
             check_joint_values(q, qd, limits)
-            check_stamp(stamp, now, limits, "joint state")
+            check_stamp(stamp, self.latest_known_ns(now), limits, "joint state")
             if self.last_state is not None:
                 check_continuity(q, stamp, self.last_state[1], self.last_state[0], limits, self.params["sample_time"])
         except RejectedInputError as error:
@@ -252,7 +257,7 @@ class ControllerNode(StoppableNode):
                 frames,
                 self.input_limits,
             )
-            check_stamp(stamp, now, self.input_limits, "wrench")
+            check_stamp(stamp, self.latest_known_ns(now), self.input_limits, "wrench")
         except RejectedInputError as error:
             self.reject(interface.WRENCH_TOPIC, error)
             return

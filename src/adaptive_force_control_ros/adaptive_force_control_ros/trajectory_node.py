@@ -20,7 +20,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from adaptive_force_control.input_validation import InputLimits, RejectedInputError, check_stamp
+from adaptive_force_control.input_validation import InputLimits, RejectedInputError, check_stamp, latest_known_ns
 from adaptive_force_control.reference_trajectory import sample_on_grid
 from adaptive_force_control.scenario import SHARED_SCHEMA, TRAJECTORY_NODE, build_trajectory, trajectory_schema
 from adaptive_force_control.trajectory import Reference
@@ -68,7 +68,8 @@ class TrajectoryNode(StoppableNode):
         reference away from the robot's time)."""
         stamp = interface.from_stamp(msg.header.stamp)
         try:
-            check_stamp(stamp, self.get_clock().now().nanoseconds, self.stamp_limits, "joint state")
+            now = latest_known_ns(self.get_clock().now().nanoseconds, self.newest_ns)
+            check_stamp(stamp, now, self.stamp_limits, "joint state")
         except RejectedInputError as error:
             self.rejected += 1
             now = time.monotonic()
