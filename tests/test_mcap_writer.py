@@ -190,6 +190,36 @@ def test_many_chunks_every_checkpoint_valid_and_all_readers_agree(tmp_path: Path
     assert all(numbers == list(range(1, len(numbers) + 1)) for numbers in sequences.values())
 
 
+def test_metadata_records_between_chunks_are_indexed_and_survive_every_checkpoint(tmp_path: Path) -> None:
+    """Metadata written at any time is in the file at once (valid, indexed) and does not disturb the messages."""
+    writer, channels = open_writer(tmp_path / "meta.mcap", chunk_bytes=1024, chunk_seconds=60.0)
+    expected = []
+    written = {}
+    for index in range(60):
+        topic = list(TOPICS)[index % len(TOPICS)]
+        message = make_message(TOPICS[topic], index)
+        writer.add_message(channels[topic], 1000 + index, STORE.serialize_cdr(message, TOPICS[topic]))
+        expected.append((topic, 1000 + index, content(TOPICS[topic], message)))
+        if index % 20 == 5:
+            name = f"entry{index}"
+            written[name] = {"node": f"/node{index}", "yaml": f"gain: {index}.5\nnames: [a, 'b: c']\n"}
+            writer.add_metadata(name, written[name])
+            snapshot = tmp_path / f"meta{index}.mcap"
+            shutil.copyfile(writer.path, snapshot)
+            assert_valid_mcap(snapshot)
+            with snapshot.open("rb") as stream:
+                reader = make_reader(stream)
+                assert {m.name: m.metadata for m in reader.iter_metadata()} == written
+                assert reader.get_summary().statistics.metadata_count == len(written)
+    writer.close()
+    assert assert_valid_mcap(writer.path) == len(expected)
+    assert read_all_readers(writer.path) == sorted(expected)
+    streamed = [r for r in StreamReader(str(writer.path), validate_crcs=True).records if type(r).__name__ == "Metadata"]
+    assert {record.name: record.metadata for record in streamed} == written
+    with writer.path.open("rb") as stream:
+        assert {m.name: m.metadata for m in make_reader(stream).iter_metadata()} == written
+
+
 def test_time_bound_flush_and_empty_file(tmp_path: Path) -> None:
     """A new file is already valid; flush_if_due writes a chunk once chunk_seconds have passed."""
     writer, channels = open_writer(tmp_path / "timed.mcap", chunk_seconds=0.05)

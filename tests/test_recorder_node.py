@@ -20,11 +20,13 @@ from typing import Any
 
 import pytest
 import rclpy
+from adaptive_force_control_ros.bag_parameters import parameter_file_text, recorded_parameters
 from adaptive_force_control_ros.recorder_node import offered_qos_profiles_yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
@@ -33,6 +35,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2.metadata import parse_qos
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+
+from adaptive_force_control.parameters import read_parameter_file
 
 REPO = Path(__file__).resolve().parents[1]
 MATCH_TIMEOUT = 15.0
@@ -211,6 +215,47 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, domain_id: int) ->
     ],
     ids=["missing-folder", "no-output", "existing-file"],
 )
+def parameters_so_far(path: Path) -> dict[str, dict[str, Any]]:
+    """The parameter records in the file as it is now (empty while a read races the tail rewrite)."""
+    try:
+        return recorded_parameters(path)
+    except (OSError, McapError, ValueError, struct.error):
+        return {}
+
+
+def test_records_the_parameters_of_every_node_it_discovers(tmp_path: Path, domain_id: int) -> None:
+    """A node started after the recorder is asked for all its parameters; one without services is named."""
+    output = tmp_path / "parameters.mcap"
+    log = tmp_path / "recorder.log"
+    with running_recorder(domain_id, output, log, "discovery_period:=0.05", "parameter_timeout:=1.0") as recorder:
+        with publisher_node(domain_id) as node:
+            node.declare_parameter("gain", 0.25)
+            node.declare_parameter("limits.torque", [1.5, 2.0])
+            node.declare_parameter("tool", "pen")
+            silent = Node("silent_driver", context=node.context, start_parameter_services=False)
+            executor = SingleThreadedExecutor(context=node.context)
+            executor.add_node(node)
+
+            def answered() -> bool:
+                executor.spin_once(timeout_sec=0.05)
+                return "/recorder_test_publisher" in parameters_so_far(output)
+
+            wait_for(answered, "the recorder to record the test node's parameters")
+            wait_for(lambda: "no parameters recorded for /silent_driver" in log.read_text(), "the warning")
+            silent.destroy_node()
+        recorder.send_signal(signal.SIGINT)
+        assert recorder.wait(timeout=15) == 0
+    parameters = recorded_parameters(output)
+    assert set(parameters) == {"/recorder", "/recorder_test_publisher"}
+    mine = parameters["/recorder_test_publisher"]
+    assert (mine["gain"], mine["limits.torque"], mine["tool"]) == (0.25, [1.5, 2.0], "pen")
+    assert parameters["/recorder"]["output"] == str(output)
+    assert parameters["/recorder"]["parameter_timeout"] == 1.0
+    params_file = tmp_path / "node.yaml"
+    params_file.write_text(parameter_file_text("/recorder_test_publisher", mine))
+    assert read_parameter_file(params_file) == {"/recorder_test_publisher": mine}
+
+
 def test_bad_output_exits_with_clear_error(
     tmp_path: Path, domain_id: int, output_name: str | None, existing: bool, complaint: str
 ) -> None:

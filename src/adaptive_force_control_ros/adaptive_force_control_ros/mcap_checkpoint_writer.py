@@ -5,8 +5,8 @@ footer only in ``finish()``: a process killed before that leaves a file no index
 opens. This writer instead rewrites the tail of the file after each chunk. The file is
 always laid out as::
 
-    magic, Header, (Chunk, MessageIndex...)..., DataEnd,
-    Schema..., Channel..., Statistics, ChunkIndex..., SummaryOffset..., Footer, magic
+    magic, Header, (Chunk, MessageIndex... | Metadata)..., DataEnd,
+    Schema..., Channel..., Statistics, MetadataIndex..., ChunkIndex..., SummaryOffset..., Footer, magic
 
 and a flush writes, at the offset where the previous DataEnd started, the new Chunk and its
 MessageIndex records followed by a fresh DataEnd, summary, summary offsets, Footer and magic,
@@ -14,7 +14,8 @@ all built in memory first and written with one ``pwrite``. Schemas and channels 
 chunk that first uses them (and into every summary). A chunk is flushed when its
 uncompressed size exceeds ``chunk_bytes``, when ``chunk_seconds`` (wall clock) have passed
 since its first message (checked on every ``add_message`` and by ``flush_if_due()``), and
-on ``close()``. A crash therefore loses at most the open chunk.
+on ``close()``. A crash therefore loses at most the open chunk. A Metadata record (named
+key-value strings, e.g. a node's parameters) is written at once, with its own checkpoint.
 
 The one window in which a kill can still corrupt the file is that single write call: it
 overwrites the previous tail, so a process that dies while the kernel is copying it (a
@@ -53,6 +54,8 @@ from mcap.records import (
     McapRecord,
     Message,
     MessageIndex,
+    Metadata,
+    MetadataIndex,
     Schema,
     Statistics,
     SummaryOffset,
@@ -103,6 +106,8 @@ class CheckpointingMcapWriter:
         self._message_end_time = 0
         self._chunk_count = 0
         self._chunk_index_records = bytearray()
+        self._metadata_index_records = bytearray()
+        self._metadata_count = 0
         self._chunk_records = RecordBuilder()
         self._chunk_message_offsets: dict[int, list[tuple[int, int]]] = {}
         self._chunk_start_time = 0
@@ -140,6 +145,18 @@ class CheckpointingMcapWriter:
         )
         self._message_counts[channel_id] = 0
         return channel_id
+
+    def add_metadata(self, name: str, metadata: dict[str, str]) -> None:
+        """Write one Metadata record now (between chunks) and index it in the summary."""
+        if self._closed:
+            raise ValueError(f"{self.path}: writer is closed")
+        record = _serialize(Metadata(name=name, metadata=dict(metadata)))
+        offset = self._data_end
+        self._metadata_index_records += _serialize(MetadataIndex(offset=offset, length=len(record), name=name))
+        self._metadata_count += 1
+        self._data_crc = zlib.crc32(record, self._data_crc)
+        self._data_end = offset + len(record)
+        self._write_checkpoint(offset, record)
 
     # Messages ---------------------------------------------------------------------------
 
@@ -283,7 +300,7 @@ class CheckpointingMcapWriter:
             schema_count=len(self._schemas),
             channel_count=len(self._channels),
             attachment_count=0,
-            metadata_count=0,
+            metadata_count=self._metadata_count,
             chunk_count=self._chunk_count,
             message_start_time=self._message_start_time,
             message_end_time=self._message_end_time,
@@ -293,6 +310,7 @@ class CheckpointingMcapWriter:
             (Opcode.SCHEMA, _serialize(*self._schemas.values())),
             (Opcode.CHANNEL, _serialize(*self._channels.values())),
             (Opcode.STATISTICS, _serialize(statistics)),
+            (Opcode.METADATA_INDEX, bytes(self._metadata_index_records)),
             (Opcode.CHUNK_INDEX, bytes(self._chunk_index_records)),
         )
         summary = bytearray()

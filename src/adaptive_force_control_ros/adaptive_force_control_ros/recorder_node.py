@@ -7,6 +7,12 @@ file is replaced only with ``overwrite:=true``), ``chunk_seconds`` and ``chunk_b
 (topic names not to record). Hidden topics (a name part starting with ``_``) are skipped,
 as ``ros2 bag record -a`` does.
 
+Self-describing bags: every node the recorder discovers (and the recorder itself) is asked
+for all its parameters through its parameter services, as ``ros2 param dump`` does, and the
+answer is written at once as a ``ros2_parameters`` Metadata record (``bag_parameters``). A
+node that offers no parameter services within ``parameter_timeout`` is named in a warning.
+Changes made while the run goes on are on ``/parameter_events``, recorded like any topic.
+
 Each topic with publishers and exactly one type gets a raw subscription whose QoS is adapted
 to its publishers (reliable only if all are, transient_local only if all are; keep_last
 1000 so a faster-than-real-time burst is not dropped), a ``ros2msg`` schema with the full
@@ -26,14 +32,19 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.client import Client
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from adaptive_force_control.parameters import ConfigError, Spec, validate_section
+from adaptive_force_control_ros.bag_parameters import PARAMETERS_RECORD, parameters_metadata
 from adaptive_force_control_ros.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
 from adaptive_force_control_ros.message_definitions import MessageDefinitionNotFound, full_message_definition
 from adaptive_force_control_ros.node_runtime import run_node
@@ -50,6 +61,9 @@ PARAMETERS: dict[str, Spec] = {
     "chunk_bytes": Spec("int", DEFAULT_CHUNK_BYTES, minimum=1024, doc="write the open chunk beyond this size"),
     "discovery_period": Spec("float", 0.2, minimum=0.01, doc="seconds between searches for new topics"),
     "exclude": Spec("str[]", [], doc="topic names not to record"),
+    "parameter_timeout": Spec(
+        "float", 10.0, minimum=0.1, doc="wall seconds a discovered node has to offer its parameter services"
+    ),
 }
 
 
@@ -61,6 +75,17 @@ class RecordedTopic:
     type_name: str
     channel_id: int
     subscription: Subscription
+
+
+@dataclass
+class ParameterQuery:
+    """Asking one node for its parameters: list them, then get their values."""
+
+    node: str
+    list_client: Client
+    get_client: Client
+    asked_at: float
+    in_flight: bool = False
 
 
 def _duration_yaml(duration: Duration) -> dict[str, int]:
@@ -126,6 +151,10 @@ class RecorderNode(Node):
         self._topics: dict[str, RecordedTopic] = {}
         self._ignored: set[str] = set()
         self._schema_ids: dict[str, int] = {}
+        self._parameter_timeout = params["parameter_timeout"]
+        self._queries: dict[str, ParameterQuery] = {}
+        self._asked: set[str] = {self.get_fully_qualified_name()}
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._closed = False
         try:
             self._writer = CheckpointingMcapWriter(
@@ -137,9 +166,11 @@ class RecorderNode(Node):
             )
         except FileExistsError:
             raise ConfigError(f"{NODE_NAME}.output: {output} exists; pass overwrite:=true to replace it") from None
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(params["discovery_period"], self._discover, clock=steady)
-        self.create_timer(params["chunk_seconds"] / FLUSH_CHECKS_PER_CHUNK, self._writer.flush_if_due, clock=steady)
+        self._write_parameters(self.get_fully_qualified_name(), self._own_parameters())
+        self.create_timer(params["discovery_period"], self._discover, clock=self._steady)
+        self.create_timer(
+            params["chunk_seconds"] / FLUSH_CHECKS_PER_CHUNK, self._writer.flush_if_due, clock=self._steady
+        )
         self.get_logger().info(f"writing {output}")
 
     @staticmethod
@@ -157,7 +188,8 @@ class RecorderNode(Node):
         return path
 
     def _discover(self) -> None:
-        """Subscribe to every new topic that has publishers and one type."""
+        """Subscribe to every new topic that has publishers and one type; ask every new node its parameters."""
+        self._discover_nodes()
         for topic, type_names in self.get_topic_names_and_types():
             if topic in self._topics or topic in self._ignored:
                 continue
@@ -206,6 +238,62 @@ class RecorderNode(Node):
             profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for profile in offered
         ):
             self.get_logger().warning(f"{topic}: not all publishers are transient_local; latched messages are missed")
+
+    # ------------------------------------------------------------------ parameters
+    def _own_parameters(self) -> dict[str, Any]:
+        return {
+            name: parameter_value_to_python(parameter.get_parameter_value())
+            for name, parameter in self._parameters.items()
+        }
+
+    def _write_parameters(self, node: str, parameters: dict[str, Any]) -> None:
+        self._writer.add_metadata(PARAMETERS_RECORD, parameters_metadata(node, parameters))
+        self.get_logger().info(f"recorded the {len(parameters)} parameters of {node}")
+
+    def _discover_nodes(self) -> None:
+        """Start a query for each new node; send the pending ones whose services are up; give up on the late."""
+        now = self._steady.now().nanoseconds * 1e-9
+        for name, namespace in self.get_node_names_and_namespaces():
+            node = f"{namespace.rstrip('/')}/{name}"
+            if node in self._asked or is_hidden(node):
+                continue
+            self._asked.add(node)
+            self._queries[node] = ParameterQuery(
+                node,
+                self.create_client(ListParameters, f"{node}/list_parameters"),
+                self.create_client(GetParameters, f"{node}/get_parameters"),
+                now,
+            )
+        for query in list(self._queries.values()):
+            if query.in_flight:
+                continue
+            if query.list_client.service_is_ready() and query.get_client.service_is_ready():
+                query.in_flight = True
+                request = ListParameters.Request(depth=ListParameters.Request.DEPTH_RECURSIVE)
+                future = query.list_client.call_async(request)
+                future.add_done_callback(partial(self._on_parameter_names, query))
+            elif now - query.asked_at > self._parameter_timeout:
+                self.get_logger().warning(
+                    f"no parameters recorded for {query.node}: it offered no parameter services within "
+                    f"{self._parameter_timeout:g} s"
+                )
+                self._end_query(query)
+
+    def _on_parameter_names(self, query: ParameterQuery, future: Future) -> None:
+        names = list(future.result().result.names)
+        request = GetParameters.Request(names=names)
+        query.get_client.call_async(request).add_done_callback(partial(self._on_parameter_values, query, names))
+
+    def _on_parameter_values(self, query: ParameterQuery, names: list[str], future: Future) -> None:
+        values = [parameter_value_to_python(value) for value in future.result().values]
+        if not self._closed:
+            self._write_parameters(query.node, dict(zip(names, values, strict=True)))
+        self._end_query(query)
+
+    def _end_query(self, query: ParameterQuery) -> None:
+        self.destroy_client(query.list_client)
+        self.destroy_client(query.get_client)
+        self._queries.pop(query.node, None)
 
     def _record(self, channel_id: int, data: bytes) -> None:
         """Store one serialized message, stamped with this node's clock."""
