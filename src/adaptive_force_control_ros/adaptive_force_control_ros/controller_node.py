@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 from array import array
+from functools import partial
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -34,35 +35,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
-from adaptive_force_control.controller import ControllerSignals, EstimatorState, Measurement
-from adaptive_force_control.input_pairing import Health, InputPairing, Level
-from adaptive_force_control.input_validation import (
-    RejectedInputError,
-    check_continuity,
-    check_joint_values,
-    check_reference,
-    check_stamp,
-    joint_state_values,
-    latest_known_ns,
-    wrench_force,
-)
+from adaptive_force_control.control_loop import SCHEMA, WATCHED_INPUTS, ControlLoop, InputTopics
+from adaptive_force_control.controller import EstimatorState
+from adaptive_force_control.input_pairing import Health, Level
+from adaptive_force_control.input_validation import RejectedInputError
 from adaptive_force_control.metrics import spread
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.reference_trajectory import NS, TrajectoryError
-from adaptive_force_control.scenario import (
-    CONTROLLER_NODE,
-    CONTROLLER_SCHEMA,
-    RUNTIME_PARAMETERS,
-    SHARED_SCHEMA,
-    apply_supervised_settings,
-    build_input_limits,
-    build_model,
-    build_supervised_controller,
-    build_surface,
-    validate_node,
-)
-from adaptive_force_control.sensor_frames import contact_force_from_sensor
-from adaptive_force_control.trajectory import Reference
+from adaptive_force_control.scenario import CONTROLLER_NODE
 
 from . import interface
 from .node_runtime import StoppableNode, run_node
@@ -74,83 +52,17 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 WARNING_PERIOD = 2.0
 #: wall seconds between two watchdog checks
 WATCHDOG_PERIOD = 0.01
-#: the inputs a watchdog watches: name, topic, age parameter
-WATCHED_INPUTS = (
-    ("state", interface.JOINT_STATES_TOPIC, "watchdog.state_age"),
-    ("wrench", interface.WRENCH_TOPIC, "watchdog.wrench_age"),
-    ("reference", interface.REFERENCE_TOPIC, "watchdog.reference_age"),
-)
-
-
-def signal_names(joints: list[str], constraints: list[str], motions: list[str]) -> list[str]:
-    """Element names of the ~/signals vector, in order."""
-    names = [f"normal_force.{c}" for c in constraints]
-    names += [f"normal_force_reference.{c}" for c in constraints]
-    names += [f"force_error.{c}" for c in constraints]
-    names += [f"force_error_integral.{c}" for c in constraints]
-    names += [f"motion.{p}" for p in motions]
-    names += [f"motion_velocity.{p}" for p in motions]
-    names += [f"motion_reference.{p}" for p in motions]
-    names += [f"motion_velocity_reference.{p}" for p in motions]
-    names += [f"motion_error.{p}" for p in motions]
-    names += [f"motion_error_rate.{p}" for p in motions]
-    names += [f"sliding_vector.{r}" for r in [*constraints, *motions]]
-    names += [f"task_torque.{r}" for r in [*constraints, *motions]]
-    names += [f"slip.{p}" for p in motions]
-    names += ["contact_force.x", "contact_force.y"]
-    names += [f"torque.{j}" for j in joints]
-    names += ["q_sigma_min", "controlling"]
-    return names
-
-
-def signal_values(
-    signals: ControllerSignals, reference: Reference, contact_force: np.ndarray, torque: np.ndarray, controlling: bool
-) -> list[float]:
-    """The ~/signals vector in the order of signal_names (torque: what was commanded)."""
-    parts = [
-        signals.normal_force,
-        reference.normal_force,
-        signals.force_error,
-        signals.force_error_integral,
-        signals.motion,
-        signals.motion_velocity,
-        reference.motion,
-        reference.motion_velocity,
-        signals.motion_error,
-        signals.motion_error_rate,
-        signals.sliding_vector,
-        signals.task_torque,
-        signals.slip,
-        contact_force,
-        torque,
-        [signals.q_sigma_min, float(controlling)],
-    ]
-    return [float(v) for part in parts for v in part]
+TOPICS = InputTopics(interface.JOINT_STATES_TOPIC, interface.WRENCH_TOPIC, interface.REFERENCE_TOPIC)
 
 
 class ControllerNode(StoppableNode):
     def __init__(self) -> None:
         super().__init__(CONTROLLER_NODE)
-        self.schema = {**SHARED_SCHEMA, **CONTROLLER_SCHEMA}
-        params = declare_and_validate(self, CONTROLLER_NODE, self.schema)
-        self.params = params
-        self.model = build_model(params)
-        self.surface = build_surface(params)
-        self.supervised = build_supervised_controller(params, self.model, self.surface)
-        self.controller = self.supervised.controller
-        self.supervisor = self.supervised.supervisor
-        self.input_limits = build_input_limits(params)
-        self.joints = params["joints"]
-        self.constraints = params["task.constraint_coordinates"]
-        self.motions = params["task.motion_coordinates"]
-        self.estimate_names = [f"beta_{i + 1}" for i in range(self.model.parameter_count)]
-        self.estimate_names += [f"mu.{c}" for c in self.constraints]
-        self.signal_names = signal_names(self.joints, self.constraints, self.motions)
-        self.pairing: InputPairing = InputPairing(
-            params["wrench_skew"],
-            params["max_sample_interval"],
-            (interface.JOINT_STATES_TOPIC, interface.WRENCH_TOPIC, interface.REFERENCE_TOPIC),
-        )
+        self.loop = ControlLoop(declare_and_validate(self, CONTROLLER_NODE, SCHEMA), TOPICS)
+        loop = self.loop
+        self.controller = loop.controller
+        self.supervisor = loop.supervisor
+        params = loop.params
         qos = interface.LOOP_QOS
         self.command_pub = self.create_publisher(interface.Float64MultiArray, interface.COMMAND_TOPIC, qos)
         self.estimates_pub = self.create_publisher(interface.JointState, interface.ESTIMATES_TOPIC, qos)
@@ -176,9 +88,6 @@ class ControllerNode(StoppableNode):
         self.create_service(SetBool, "~/freeze_adaptation", self.on_freeze_adaptation)
         self.create_service(Trigger, "~/reset_estimates", self.on_reset_estimates)
         self.outputs_ready = False
-        self.rejected: dict[str, dict[str, int]] = {}  # topic -> kind -> count
-        self.received_ns: dict[str, int] = {}  # input -> node-clock time of its newest accepted message
-        self.last_state: tuple[int, np.ndarray] | None = None  # stamp and q of the newest accepted state
         self.latencies: list[float] = []  # state stamp -> command, on the node's clock
         self.processing: list[float] = []  # state received -> command published, wall
         self.safe_since_ns: int | None = None
@@ -191,26 +100,25 @@ class ControllerNode(StoppableNode):
         self.create_timer(WATCHDOG_PERIOD, self.watch_inputs, clock=steady)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.get_logger().info(
-            f"joints {self.joints}; friction {params['friction_compensation']}; adaptation "
+            f"joints {loop.joints}; friction {params['friction_compensation']}; adaptation "
             f"{'on' if params['adaptation'] else 'off'}; "
             f"K_f = {params['force_gain']}, G_f = {params['force_feedback_gain']}; "
             f"wrench skew {params['wrench_skew'] * 1e3:g} ms; torque limits {params['limits.torque']} N m "
             f"({params['limits.torque_action']}); safe torque {params['safety.safe_torque']}"
         )
 
+    @property
+    def params(self) -> dict:
+        return self.loop.params
+
     # ------------------------------------------------------------------ inputs
     def now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def latest_known_ns(self, now_ns: int) -> int:
-        """What the stamp checks measure against: the clock, or the newest accepted state or wrench."""
-        return latest_known_ns(now_ns, self.pairing.newest_state_ns, self.pairing.newest_wrench_ns)
-
-    def reject(self, topic: str, error: RejectedInputError) -> None:
-        """A message that cannot be used: counted by kind, reported, never acted on."""
-        kinds = self.rejected.setdefault(topic, {})
-        kinds[error.kind] = kinds.get(error.kind, 0) + 1
-        self.warn(f"rejected a {topic} message ({error.kind}): {error.reason}")
+    def report_rejection(self, topic: str, error: RejectedInputError | None) -> None:
+        """A refused message (counted by the loop): reported, never acted on."""
+        if error is not None:
+            self.warn(f"rejected a {topic} message ({error.kind}): {error.reason}")
 
     def on_input(self, msg: interface.JointState | interface.WrenchStamped | interface.JointTrajectory) -> None:
         """Any input: it and everything waiting behind it are validated, then the newest state computed."""
@@ -225,62 +133,24 @@ class ControllerNode(StoppableNode):
                     accept(taken[0])
 
     def accept_state(self, msg: interface.JointState) -> None:
-        received = time.monotonic()
-        now = self.now_ns()
         stamp = interface.from_stamp(msg.header.stamp)
-        limits = self.input_limits
-        try:
-            q, qd = joint_state_values(msg.name, msg.position, msg.velocity, self.joints)
-            check_joint_values(q, qd, limits)
-            check_stamp(stamp, self.latest_known_ns(now), limits, "joint state")
-            if self.last_state is not None:
-                check_continuity(q, stamp, self.last_state[1], self.last_state[0], limits, self.params["sample_time"])
-        except RejectedInputError as error:
-            self.reject(interface.JOINT_STATES_TOPIC, error)
-            return
-        fresh = self.last_state is None or stamp > self.last_state[0]
-        self.pairing.add_state(stamp, (q, qd, received))  # an older stamp is counted stale there
-        if fresh:
-            self.last_state = (stamp, q)
-            self.received_ns["state"] = now
+        error = self.loop.accept_state(stamp, msg.name, msg.position, msg.velocity, self.now_ns(), time.monotonic())
+        self.report_rejection(interface.JOINT_STATES_TOPIC, error)
 
     def accept_wrench(self, msg: interface.WrenchStamped) -> None:
-        now = self.now_ns()
-        stamp = interface.from_stamp(msg.header.stamp)
-        frames = (self.params["sensor.frame_id"], self.params["task.frame_id"])
         w = msg.wrench
-        try:
-            force = wrench_force(
-                msg.header.frame_id,
-                (w.force.x, w.force.y, w.force.z),
-                (w.torque.x, w.torque.y, w.torque.z),
-                frames,
-                self.input_limits,
-            )
-            check_stamp(stamp, self.latest_known_ns(now), self.input_limits, "wrench")
-        except RejectedInputError as error:
-            self.reject(interface.WRENCH_TOPIC, error)
-            return
-        self.received_ns["wrench"] = now
-        self.pairing.add_wrench(stamp, (msg.header.frame_id, force[: self.surface.dimension]))
+        error = self.loop.accept_wrench(
+            interface.from_stamp(msg.header.stamp),
+            msg.header.frame_id,
+            (w.force.x, w.force.y, w.force.z),
+            (w.torque.x, w.torque.y, w.torque.z),
+            self.now_ns(),
+        )
+        self.report_rejection(interface.WRENCH_TOPIC, error)
 
     def accept_reference(self, msg: interface.JointTrajectory) -> None:
-        try:
-            try:
-                trajectory = reference_from_message(msg, self.constraints, self.motions)
-            except TrajectoryError as error:
-                raise RejectedInputError("malformed", str(error)) from None
-            check_reference(trajectory, self.surface.motion_limits(), self.params["limits.contact_force"])
-        except RejectedInputError as error:
-            self.reject(interface.REFERENCE_TOPIC, error)
-            return
-        self.received_ns["reference"] = self.now_ns()
-        self.pairing.add_reference(trajectory)
-
-    def contact_force(self, frame: str, reading: np.ndarray, q: np.ndarray) -> np.ndarray:
-        if frame == self.params["task.frame_id"]:
-            return reading
-        return contact_force_from_sensor(self.model, q, reading, self.params["sensor.mounting_angle"])
+        convert = partial(reference_from_message, msg, self.loop.constraints, self.loop.motions)
+        self.report_rejection(interface.REFERENCE_TOPIC, self.loop.accept_reference(convert, self.now_ns()))
 
     def subscribers_ready(self) -> bool:
         """Outputs matched as required (so that nothing the controller publishes is lost)."""
@@ -294,47 +164,17 @@ class ControllerNode(StoppableNode):
         return self.outputs_ready
 
     # ------------------------------------------------------------------ watchdogs
-    def stale_inputs(self, now_ns: int) -> list[tuple[str, str]]:
-        """(kind, sentence) for each watched input older than its age limit (once it has been received),
-        and for a reference that no longer reaches the newest state."""
-        stale = []
-        for name, topic, key in WATCHED_INPUTS:
-            limit = self.params[key]
-            if limit <= 0.0 or name not in self.received_ns:
-                continue
-            age = (now_ns - self.received_ns[name]) * 1e-9
-            if age > limit:
-                stale.append((f"stale_{name}", f"no valid {topic} for {age:.3f} s (watchdog {key} = {limit:g} s)"))
-        end, newest = self.pairing.references.end_ns(), self.pairing.newest_state_ns
-        if end is not None and newest is not None and newest > end:
-            stale.append(
-                (
-                    "stale_reference",
-                    f"the {interface.REFERENCE_TOPIC} trajectory ends {(newest - end) / NS:.3f} s before the newest "
-                    "joint state",
-                )
-            )
-        return stale
-
     def watch_inputs(self) -> None:
-        """Between samples: a stale input starts the safe state at once; while no joint state comes,
-        the safe torque is repeated here (there is no state to answer)."""
-        if self.exit_request is not None or not self.subscribers_ready() or "state" not in self.received_ns:
+        """Between samples: the loop's watchdog; the safe torque it asks for is published here."""
+        if self.exit_request is not None or not self.subscribers_ready():
             return
         now = self.now_ns()
-        stale = self.stale_inputs(now)
-        if stale and self.supervised.watchdog_fault(*stale[0]):
-            self.on_safe_entry(stale[0][1], now)
-            self.publish_safe_torque()
-        elif not self.supervisor.controlling and any(kind == "stale_state" for kind, _ in stale):
-            self.publish_safe_torque()
-
-    def safe_torque(self) -> np.ndarray:
-        q = self.last_state[1] if self.last_state is not None else np.zeros(self.model.dof)
-        return self.supervised.safe_torque(q)
-
-    def publish_safe_torque(self) -> None:
-        self.command_pub.publish(interface.command_message(self.safe_torque()))
+        answer = self.loop.watch(now)
+        if answer is None:
+            return
+        if answer.entered is not None:
+            self.on_safe_entry(answer.entered, now)
+        self.command_pub.publish(interface.command_message(answer.torque))
 
     def on_safe_entry(self, reason: str, now_ns: int) -> None:
         self.safe_since_ns = now_ns
@@ -345,29 +185,20 @@ class ControllerNode(StoppableNode):
 
     # ------------------------------------------------------------------ the loop
     def compute(self) -> None:
-        """Run the law for the newest joint state once the timing rule has paired its inputs; in a
-        safe state for a stale input a state that cannot be paired is answered with the safe torque."""
+        """Take every waiting input, let the loop compute the newest state, publish what it answers."""
         if self.exit_request is not None or not self.subscribers_ready():
             return
         self.take_waiting()
-        sample = self.pairing.next_sample()
-        if sample is None:
-            # safe because an input is stale: the pending state will not pair, so it is answered now
-            stale = not self.supervisor.controlling and self.stale_inputs(self.now_ns())
-            if stale and self.pairing.take_pending() is not None:
-                self.publish_safe_torque()
-            return
-        q, qd, received = sample.state
-        frame, reading = sample.wrench
-        force = self.contact_force(frame, reading, q)
         now = self.now_ns()
-        stepped = self.supervised.step(
-            Measurement(q, qd, force), sample.reference, sample.interval, self.stale_inputs(now)
-        )
-        command = stepped.command
-        self.command_pub.publish(interface.command_message(command.torque))
-        self.processing.append(time.monotonic() - received)
-        self.latencies.append((now - sample.stamp_ns) * 1e-9)
+        answer = self.loop.compute(now)
+        if answer is None:
+            return
+        self.command_pub.publish(interface.command_message(answer.torque))
+        if answer.step is None:
+            return  # the safe torque for a state that could not be paired
+        self.processing.append(time.monotonic() - answer.received)
+        self.latencies.append((now - answer.stamp_ns) * 1e-9)
+        command = answer.step.command
         if command.entered is not None:
             self.on_safe_entry(command.entered, now)
         if command.resumed:
@@ -376,20 +207,14 @@ class ControllerNode(StoppableNode):
                 f"control resumed after {away:.3f} s in the safe state; the reference joins the trajectory over "
                 f"{self.params['safety.resume_blend_time']:g} s"
             )
-        if stepped.output is None:
+        if answer.output is None:
             return
-        signals = stepped.output.signals
+        loop = self.loop
         self.estimates_pub.publish(
-            interface.named_values_message(
-                sample.stamp_ns, self.estimate_names, [*signals.parameter_estimate, *signals.friction_estimate]
-            )
+            interface.named_values_message(answer.stamp_ns, loop.estimate_names, loop.estimates(answer))
         )
         self.signals_pub.publish(
-            interface.named_values_message(
-                sample.stamp_ns,
-                self.signal_names,
-                signal_values(signals, stepped.reference, force, command.torque, command.controlling),
-            )
+            interface.named_values_message(answer.stamp_ns, loop.signal_names, loop.signals(answer))
         )
 
     # ------------------------------------------------------------------ services and parameters
@@ -415,29 +240,15 @@ class ControllerNode(StoppableNode):
         changes = {
             p.name: list(p.value) if isinstance(p.value, list | tuple | array) else p.value
             for p in parameters
-            if p.name in self.schema
+            if p.name in SCHEMA
         }
-        fixed = sorted(
-            name for name, value in changes.items() if name not in RUNTIME_PARAMETERS and value != self.params[name]
-        )
-        if fixed:
-            return self.refuse(f"{fixed} cannot change while the node runs (restart it with the new value)")
-        try:
-            validated = validate_node(CONTROLLER_NODE, {**self.params, **changes}, self.schema)
-        except ConfigError as error:
-            return self.refuse(str(error))
-        self.params = validated
-        apply_supervised_settings(self.supervised, validated)
-        self.input_limits = build_input_limits(validated)
-        self.pairing.skew_ns = round(validated["wrench_skew"] * NS)
-        self.pairing.max_interval = validated["max_sample_interval"]
+        refusal = self.loop.update_parameters(changes)
+        if refusal is not None:
+            self.get_logger().warning(f"parameter change refused: {refusal}")
+            return SetParametersResult(successful=False, reason=refusal)
         if changes:
             self.get_logger().info(f"parameters applied from the next sample: {changes}")
         return SetParametersResult(successful=True)
-
-    def refuse(self, reason: str) -> SetParametersResult:
-        self.get_logger().warning(f"parameter change refused: {reason}")
-        return SetParametersResult(successful=False, reason=reason)
 
     # ------------------------------------------------------------------ reporting
     def warn(self, text: str, level: Level = Level.WARN) -> None:
@@ -461,9 +272,10 @@ class ControllerNode(StoppableNode):
             )
         )
         now = self.now_ns()
-        health = self.pairing.health(now, blocked_by)
+        loop = self.loop
+        health = loop.pairing.health(now, blocked_by)
         values = dict(health.values)
-        for topic, kinds in self.rejected.items():
+        for topic, kinds in loop.rejected.items():
             for kind, count in kinds.items():
                 values[f"rejected.{topic}.{kind}"] = count
         for name, window in (("latency_s", self.latencies), ("processing_s", self.processing)):
@@ -483,9 +295,9 @@ class ControllerNode(StoppableNode):
                 **{f"safety.entries.{kind}": n for kind, n in counts.entries.items()},
             }
         )
-        values.update(estimator_values(self.controller.estimator_state(), self.estimate_names))
-        for name, _, _ in WATCHED_INPUTS:
-            received = self.received_ns.get(name)
+        values.update(estimator_values(self.controller.estimator_state(), loop.estimate_names))
+        for name, _ in WATCHED_INPUTS:
+            received = loop.received_ns.get(name)
             values[f"watchdog.{name}_age_s"] = None if received is None else (now - received) * 1e-9
         level, message = health.level, health.message
         if not supervisor.controlling:
@@ -496,9 +308,9 @@ class ControllerNode(StoppableNode):
                 + (f" (latest sample: {supervisor.latest_fault}); " if supervisor.latest_fault else "; ")
                 + message
             )
-        if self.rejected and level is Level.OK:
+        if loop.rejected and level is Level.OK:
             level = Level.WARN
-            total = sum(sum(kinds.values()) for kinds in self.rejected.values())
+            total = sum(sum(kinds.values()) for kinds in loop.rejected.values())
             message += f"; {total} messages rejected so far"
         return Health(level, message, values)
 
@@ -509,7 +321,7 @@ class ControllerNode(StoppableNode):
             level=bytes([int(health.level)]),
             name=f"{self.get_name()}: control loop",
             message=health.message,
-            hardware_id=",".join(self.joints),
+            hardware_id=",".join(self.loop.joints),
             values=[KeyValue(key=key, value=format_value(value)) for key, value in health.values.items()],
         )
         report = DiagnosticArray(status=[status])

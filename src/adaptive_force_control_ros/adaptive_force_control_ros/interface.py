@@ -19,15 +19,15 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from adaptive_force_control.reference_trajectory import SampledTrajectory
 
 from .reference_conversion import stamp_ns
-
-CLOCK_TOPIC = "/clock"
-JOINT_STATES_TOPIC = "/joint_states"
-WRENCH_TOPIC = "/ft_sensor/wrench"
-REFERENCE_TOPIC = "/reference"
-COMMAND_TOPIC = "/effort_controller/commands"
-#: relative names: they land under the controller's node name, e.g. /adaptive_controller/estimates
-ESTIMATES_TOPIC = "~/estimates"
-SIGNALS_TOPIC = "~/signals"
+from .topic_names import (  # noqa: F401 - the contract's names, used through this module by the nodes
+    CLOCK_TOPIC,
+    COMMAND_TOPIC,
+    ESTIMATES_TOPIC,
+    JOINT_STATES_TOPIC,
+    REFERENCE_TOPIC,
+    SIGNALS_TOPIC,
+    WRENCH_TOPIC,
+)
 
 #: every topic of the loop: reliable, deep enough that a lockstep burst is never dropped
 LOOP_QOS = QoSProfile(

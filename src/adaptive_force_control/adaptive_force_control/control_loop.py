@@ -1,0 +1,322 @@
+"""The controller's loop, ROS-free: each input validated, the timing rule, the watchdogs, the supervised law.
+
+The controller node translates messages into these calls and publishes what they return;
+the offline re-run (``analyze_bag --rerun``) makes the same calls from a bag's messages in
+recorded order. One implementation, so a re-run with the recorded parameters gives the
+recorded commands.
+
+Inputs are validated (``input_validation``) and a refused one is counted by topic and kind;
+accepted ones go to the timing rule (``input_pairing``). ``compute`` runs law (22) with
+(23)-(24) through the safety supervisor for the newest paired state; ``watch`` is the
+watchdog on the inputs' ages, called between samples. Times are on the node's clock (ns).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .controller import ControllerSignals, ControlOutput, Measurement
+from .input_pairing import InputPairing
+from .input_validation import (
+    RejectedInputError,
+    check_continuity,
+    check_joint_values,
+    check_reference,
+    check_stamp,
+    joint_state_values,
+    latest_known_ns,
+    wrench_force,
+)
+from .parameters import ConfigError
+from .reference_trajectory import NS, SampledTrajectory, TrajectoryError
+from .scenario import (
+    CONTROLLER_NODE,
+    CONTROLLER_SCHEMA,
+    RUNTIME_PARAMETERS,
+    SHARED_SCHEMA,
+    apply_supervised_settings,
+    build_input_limits,
+    build_model,
+    build_supervised_controller,
+    build_surface,
+    validate_node,
+)
+from .sensor_frames import contact_force_from_sensor
+from .supervised_control import SupervisedStep
+from .trajectory import Reference
+
+#: the inputs a watchdog watches: name and age parameter
+WATCHED_INPUTS = (
+    ("state", "watchdog.state_age"),
+    ("wrench", "watchdog.wrench_age"),
+    ("reference", "watchdog.reference_age"),
+)
+SCHEMA = {**SHARED_SCHEMA, **CONTROLLER_SCHEMA}
+
+
+@dataclass(frozen=True)
+class InputTopics:
+    """The names the loop uses for its inputs in counts and sentences."""
+
+    state: str = "joint state"
+    wrench: str = "wrench"
+    reference: str = "reference"
+
+
+@dataclass(frozen=True)
+class LoopAnswer:
+    """A torque to command, and for a computed sample what it was computed from."""
+
+    torque: np.ndarray
+    stamp_ns: int | None = None  # the state's stamp (None: a safe answer to an unpaired state)
+    step: SupervisedStep | None = None
+    contact_force: np.ndarray | None = None
+    received: Any = None  # what the caller attached to the state (e.g. its arrival time)
+
+    @property
+    def output(self) -> ControlOutput | None:
+        return None if self.step is None else self.step.output
+
+
+@dataclass(frozen=True)
+class WatchdogAnswer:
+    """What a watchdog check asks for: the safe torque, and the reason if the safe state was entered now."""
+
+    torque: np.ndarray
+    entered: str | None
+
+
+def signal_names(joints: list[str], constraints: list[str], motions: list[str]) -> list[str]:
+    """Element names of the ~/signals vector, in order."""
+    names = [f"normal_force.{c}" for c in constraints]
+    names += [f"normal_force_reference.{c}" for c in constraints]
+    names += [f"force_error.{c}" for c in constraints]
+    names += [f"force_error_integral.{c}" for c in constraints]
+    names += [f"motion.{p}" for p in motions]
+    names += [f"motion_velocity.{p}" for p in motions]
+    names += [f"motion_reference.{p}" for p in motions]
+    names += [f"motion_velocity_reference.{p}" for p in motions]
+    names += [f"motion_error.{p}" for p in motions]
+    names += [f"motion_error_rate.{p}" for p in motions]
+    names += [f"sliding_vector.{r}" for r in [*constraints, *motions]]
+    names += [f"task_torque.{r}" for r in [*constraints, *motions]]
+    names += [f"slip.{p}" for p in motions]
+    names += ["contact_force.x", "contact_force.y"]
+    names += [f"torque.{j}" for j in joints]
+    names += ["q_sigma_min", "controlling"]
+    return names
+
+
+def signal_values(
+    signals: ControllerSignals, reference: Reference, contact_force: np.ndarray, torque: np.ndarray, controlling: bool
+) -> list[float]:
+    """The ~/signals vector in the order of signal_names (torque: what was commanded)."""
+    parts = [
+        signals.normal_force,
+        reference.normal_force,
+        signals.force_error,
+        signals.force_error_integral,
+        signals.motion,
+        signals.motion_velocity,
+        reference.motion,
+        reference.motion_velocity,
+        signals.motion_error,
+        signals.motion_error_rate,
+        signals.sliding_vector,
+        signals.task_torque,
+        signals.slip,
+        contact_force,
+        torque,
+        [signals.q_sigma_min, float(controlling)],
+    ]
+    return [float(v) for part in parts for v in part]
+
+
+class ControlLoop:
+    """The controller node's logic on plain values: built from the node's validated parameters."""
+
+    def __init__(self, params: dict[str, Any], topics: InputTopics = InputTopics()):
+        self.params = validate_node(CONTROLLER_NODE, params, SCHEMA)
+        params = self.params
+        self.topics = topics
+        self.model = build_model(params)
+        self.surface = build_surface(params)
+        self.supervised = build_supervised_controller(params, self.model, self.surface)
+        self.controller = self.supervised.controller
+        self.supervisor = self.supervised.supervisor
+        self.input_limits = build_input_limits(params)
+        self.joints: list[str] = params["joints"]
+        self.constraints: list[str] = params["task.constraint_coordinates"]
+        self.motions: list[str] = params["task.motion_coordinates"]
+        self.estimate_names = [f"beta_{i + 1}" for i in range(self.model.parameter_count)]
+        self.estimate_names += [f"mu.{c}" for c in self.constraints]
+        self.signal_names = signal_names(self.joints, self.constraints, self.motions)
+        self.pairing: InputPairing = InputPairing(
+            params["wrench_skew"], params["max_sample_interval"], (topics.state, topics.wrench, topics.reference)
+        )
+        self.rejected: dict[str, dict[str, int]] = {}  # topic -> kind -> count
+        self.received_ns: dict[str, int] = {}  # input -> clock time of its newest accepted message
+        self.last_state: tuple[int, np.ndarray] | None = None  # stamp and q of the newest accepted state
+
+    # ------------------------------------------------------------------ inputs
+    def latest_known_ns(self, now_ns: int) -> int:
+        """What the stamp checks measure against: the clock, or the newest accepted state or wrench."""
+        return latest_known_ns(now_ns, self.pairing.newest_state_ns, self.pairing.newest_wrench_ns)
+
+    def reject(self, topic: str, error: RejectedInputError) -> RejectedInputError:
+        """Count a message that cannot be used, by topic and kind; return the error for the caller's report."""
+        kinds = self.rejected.setdefault(topic, {})
+        kinds[error.kind] = kinds.get(error.kind, 0) + 1
+        return error
+
+    def accept_state(
+        self, stamp_ns: int, names: Any, position: Any, velocity: Any, now_ns: int, received: Any = None
+    ) -> RejectedInputError | None:
+        """A joint state: validated, then given to the timing rule; the error if it was refused."""
+        limits = self.input_limits
+        try:
+            q, qd = joint_state_values(names, position, velocity, self.joints)
+            check_joint_values(q, qd, limits)
+            check_stamp(stamp_ns, self.latest_known_ns(now_ns), limits, "joint state")
+            if self.last_state is not None:
+                check_continuity(
+                    q, stamp_ns, self.last_state[1], self.last_state[0], limits, self.params["sample_time"]
+                )
+        except RejectedInputError as error:
+            return self.reject(self.topics.state, error)
+        fresh = self.last_state is None or stamp_ns > self.last_state[0]
+        self.pairing.add_state(stamp_ns, (q, qd, received))  # an older stamp is counted stale there
+        if fresh:
+            self.last_state = (stamp_ns, q)
+            self.received_ns["state"] = now_ns
+        return None
+
+    def accept_wrench(
+        self, stamp_ns: int, frame_id: str, force: tuple, torque: tuple, now_ns: int
+    ) -> RejectedInputError | None:
+        """A wrench (force and torque 3-vectors in ``frame_id``): validated, then given to the timing rule."""
+        frames = (self.params["sensor.frame_id"], self.params["task.frame_id"])
+        try:
+            planar = wrench_force(frame_id, force, torque, frames, self.input_limits)
+            check_stamp(stamp_ns, self.latest_known_ns(now_ns), self.input_limits, "wrench")
+        except RejectedInputError as error:
+            return self.reject(self.topics.wrench, error)
+        self.received_ns["wrench"] = now_ns
+        self.pairing.add_wrench(stamp_ns, (frame_id, planar[: self.surface.dimension]))
+        return None
+
+    def accept_reference(
+        self, make_trajectory: Callable[[], SampledTrajectory], now_ns: int
+    ) -> RejectedInputError | None:
+        """A reference, converted by ``make_trajectory`` (TrajectoryError: malformed), checked, then buffered."""
+        try:
+            try:
+                trajectory = make_trajectory()
+            except TrajectoryError as error:
+                raise RejectedInputError("malformed", str(error)) from None
+            check_reference(trajectory, self.surface.motion_limits(), self.params["limits.contact_force"])
+        except RejectedInputError as error:
+            return self.reject(self.topics.reference, error)
+        self.received_ns["reference"] = now_ns
+        self.pairing.add_reference(trajectory)
+        return None
+
+    def contact_force(self, frame: str, reading: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """F in the task frame: as read, or turned from the sensor frame with the controller's kinematics."""
+        if frame == self.params["task.frame_id"]:
+            return reading
+        return contact_force_from_sensor(self.model, q, reading, self.params["sensor.mounting_angle"])
+
+    # ------------------------------------------------------------------ watchdogs
+    def stale_inputs(self, now_ns: int) -> list[tuple[str, str]]:
+        """(kind, sentence) for each watched input older than its age limit (once it has been received),
+        and for a reference that no longer reaches the newest state."""
+        stale = []
+        for name, key in WATCHED_INPUTS:
+            limit = self.params[key]
+            if limit <= 0.0 or name not in self.received_ns:
+                continue
+            age = (now_ns - self.received_ns[name]) * 1e-9
+            if age > limit:
+                topic = getattr(self.topics, name)
+                stale.append((f"stale_{name}", f"no valid {topic} for {age:.3f} s (watchdog {key} = {limit:g} s)"))
+        end, newest = self.pairing.references.end_ns(), self.pairing.newest_state_ns
+        if end is not None and newest is not None and newest > end:
+            stale.append(
+                (
+                    "stale_reference",
+                    f"the {self.topics.reference} trajectory ends {(newest - end) / NS:.3f} s before the newest "
+                    "joint state",
+                )
+            )
+        return stale
+
+    def watch(self, now_ns: int) -> WatchdogAnswer | None:
+        """Between samples: a stale input starts the safe state at once; while no joint state comes,
+        the safe torque is repeated (there is no state to answer). None: nothing to command."""
+        if "state" not in self.received_ns:
+            return None
+        stale = self.stale_inputs(now_ns)
+        if stale and self.supervised.watchdog_fault(*stale[0]):
+            return WatchdogAnswer(self.safe_torque(), stale[0][1])
+        if not self.supervisor.controlling and any(kind == "stale_state" for kind, _ in stale):
+            return WatchdogAnswer(self.safe_torque(), None)
+        return None
+
+    def safe_torque(self) -> np.ndarray:
+        q = self.last_state[1] if self.last_state is not None else np.zeros(self.model.dof)
+        return self.supervised.safe_torque(q)
+
+    # ------------------------------------------------------------------ the law
+    def compute(self, now_ns: int) -> LoopAnswer | None:
+        """The law for the newest joint state once the timing rule has paired its inputs; in a safe
+        state for a stale input, a state that cannot be paired is answered with the safe torque."""
+        sample = self.pairing.next_sample()
+        if sample is None:
+            stale = not self.supervisor.controlling and self.stale_inputs(now_ns)
+            if stale and self.pairing.take_pending() is not None:
+                return LoopAnswer(self.safe_torque())
+            return None
+        q, qd, received = sample.state
+        frame, reading = sample.wrench
+        force = self.contact_force(frame, reading, q)
+        step = self.supervised.step(
+            Measurement(q, qd, force), sample.reference, sample.interval, self.stale_inputs(now_ns)
+        )
+        return LoopAnswer(step.command.torque, sample.stamp_ns, step, force, received)
+
+    def signals(self, answer: LoopAnswer) -> list[float]:
+        """The ~/signals vector of a computed sample that produced an output."""
+        step = answer.step
+        return signal_values(
+            step.output.signals, step.reference, answer.contact_force, step.command.torque, step.command.controlling
+        )
+
+    def estimates(self, answer: LoopAnswer) -> list[float]:
+        """beta_hat then mu_hat of a computed sample that produced an output."""
+        signals = answer.step.output.signals
+        return [*signals.parameter_estimate, *signals.friction_estimate]
+
+    # ------------------------------------------------------------------ parameters
+    def update_parameters(self, changes: dict[str, Any]) -> str | None:
+        """Apply run-time changes between samples (validated as at start-up); the refusal's reason, or None."""
+        changes = {name: value for name, value in changes.items() if name in SCHEMA}
+        fixed = sorted(
+            name for name, value in changes.items() if name not in RUNTIME_PARAMETERS and value != self.params[name]
+        )
+        if fixed:
+            return f"{fixed} cannot change while the node runs (restart it with the new value)"
+        try:
+            validated = validate_node(CONTROLLER_NODE, {**self.params, **changes}, SCHEMA)
+        except ConfigError as error:
+            return str(error)
+        self.params = validated
+        apply_supervised_settings(self.supervised, validated)
+        self.input_limits = build_input_limits(validated)
+        self.pairing.skew_ns = round(validated["wrench_skew"] * NS)
+        self.pairing.max_interval = validated["max_sample_interval"]
+        return None
