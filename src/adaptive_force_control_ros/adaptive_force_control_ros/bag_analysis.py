@@ -188,8 +188,18 @@ def analyse(
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--rerun" in argv:
+        from .bag_rerun import main as rerun_main
+
+        return rerun_main([arg for arg in argv if arg != "--rerun"])
     parser = argparse.ArgumentParser(
         prog="analyze_bag", description="Metrics and figures of a recorded run, computed from its MCAP file alone."
+    )
+    parser.add_argument(
+        "--rerun",
+        action="store_true",
+        help="re-run the controller core on the bag's inputs, open loop (options: analyze_bag --rerun --help)",
     )
     parser.add_argument("bag", type=Path, help="the run's .mcap file")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: the bag's folder)")

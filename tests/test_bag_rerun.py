@@ -1,0 +1,181 @@
+"""The offline re-run: the controller core fed a recorded lockstep run's inputs, from the bag alone.
+
+The bag is made by ./run.sh through the ROS graph (its own random domain, localhost only);
+the re-run reads the controller's parameters from it (self-describing bag).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+from ros_processes import ROOT, isolated_env
+from rosbags.typesys import Stores, get_typestore
+
+from adaptive_force_control.results_io import read_series_csv
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+DURATION = 2.0
+SAMPLES = 401  # 2 s at 5 ms, t = 0 included
+
+
+def analyze_bag(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "adaptive_force_control_ros.bag_analysis", *args],
+        cwd=ROOT,
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("recorded")
+    result = subprocess.run(
+        ["./run.sh", "--duration", str(DURATION), "--out", str(out), "--no-figures"],
+        cwd=ROOT,
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return out / "run.mcap"
+
+
+def rerun(bag: Path, out: Path, *options: str) -> dict:
+    result = analyze_bag("--rerun", str(bag), "--out", str(out), *options)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "OPEN LOOP" in result.stdout
+    return json.loads((out / "rerun.json").read_text())
+
+
+def copy_bag(source: Path, target: Path, metadata: bool = True, extra: list[tuple[str, int, bytes]] = ()) -> None:
+    """A copy of ``source`` (optionally without its Metadata records) with ``extra`` (topic, log_time, cdr) added."""
+    with source.open("rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        messages = [(channel.topic, message) for _, channel, message in reader.iter_messages(log_time_order=True)]
+        records = list(reader.iter_metadata()) if metadata else []
+    with target.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="test copy")
+        schema_ids = {
+            schema.id: writer.register_schema(schema.name, schema.encoding, schema.data)
+            for schema in summary.schemas.values()
+        }
+        channel_ids = {
+            channel.topic: writer.register_channel(
+                channel.topic, channel.message_encoding, schema_ids[channel.schema_id], channel.metadata
+            )
+            for channel in summary.channels.values()
+        }
+        for record in records:
+            writer.add_metadata(record.name, record.metadata)
+        extra_messages = sorted(extra, key=lambda item: item[1])
+        for topic, message in messages:
+            while extra_messages and extra_messages[0][1] <= message.log_time:
+                extra_topic, log_time, data = extra_messages.pop(0)
+                writer.add_message(channel_ids[extra_topic], log_time, data, log_time)
+            writer.add_message(channel_ids[topic], message.log_time, message.data, message.publish_time)
+        writer.finish()
+
+
+def parameter_event(node: str, name: str, values: list[float]) -> bytes:
+    """A /parameter_events message: ``name`` of ``node`` changed to the double array ``values``."""
+    types = STORE.types
+    value = types["rcl_interfaces/msg/ParameterValue"](
+        type=8,
+        bool_value=False,
+        integer_value=0,
+        double_value=0.0,
+        string_value="",
+        byte_array_value=np.zeros(0, dtype=np.uint8),
+        bool_array_value=np.zeros(0, dtype=np.bool_),
+        integer_array_value=np.zeros(0, dtype=np.int64),
+        double_array_value=np.array(values),
+        string_array_value=[],
+    )
+    event = types["rcl_interfaces/msg/ParameterEvent"](
+        stamp=types["builtin_interfaces/msg/Time"](sec=0, nanosec=0),
+        node=node,
+        new_parameters=[],
+        changed_parameters=[types["rcl_interfaces/msg/Parameter"](name=name, value=value)],
+        deleted_parameters=[],
+    )
+    return STORE.serialize_cdr(event, "rcl_interfaces/msg/ParameterEvent")
+
+
+def test_rerun_with_the_recorded_parameters_reproduces_every_recorded_command(recorded: Path, tmp_path: Path) -> None:
+    summary = rerun(recorded, tmp_path)
+    assert summary["parameters_from"].startswith("the bag")
+    assert summary["recorded_samples"] == summary["rerun_samples"] == summary["samples_compared"] == SAMPLES
+    assert summary["recorded_only"] == summary["rerun_only"] == 0
+    assert summary["max_abs_torque_difference"] <= 1e-9
+    assert summary["max_abs_estimate_difference"] <= 1e-12
+    series = read_series_csv(tmp_path / "rerun.csv")
+    assert len(series["time"]) == SAMPLES
+    np.testing.assert_allclose(series["rerun_torque"], series["recorded_torque"], rtol=0, atol=1e-9)
+    assert np.max(np.abs(series["recorded_torque"])) > 1.0  # a real run, not zeros on both sides
+
+
+def test_rerun_with_a_changed_gain_differs_and_says_by_how_much(recorded: Path, tmp_path: Path) -> None:
+    summary = rerun(recorded, tmp_path, "--set", "force_gain=[0.04]")
+    assert summary["changed_parameters"] == {"force_gain": [0.04]}
+    assert summary["samples_compared"] == SAMPLES
+    assert summary["max_abs_torque_difference"] > 0.1
+    series = read_series_csv(tmp_path / "rerun.csv")
+    difference = series["rerun_torque"] - series["recorded_torque"]
+    np.testing.assert_allclose(series["torque_difference"], difference, rtol=0, atol=1e-12)
+    assert summary["max_abs_torque_difference"] == pytest.approx(np.max(np.abs(difference)), rel=1e-12)
+
+
+def test_rerun_from_the_scenario_file_equals_the_rerun_from_the_bag(recorded: Path, tmp_path: Path) -> None:
+    summary = rerun(recorded, tmp_path, "--scenario", str(ROOT / "config" / "scenarios" / "baseline.yaml"))
+    assert summary["parameters_from"].startswith("scenario")
+    assert summary["max_abs_torque_difference"] <= 1e-9
+
+
+def test_recorded_runtime_change_is_applied_at_its_time_unless_set(recorded: Path, tmp_path: Path) -> None:
+    """A gain change on /parameter_events at t = 1 s: the re-run follows it from then on; --set pins the gain."""
+    with recorded.open("rb") as stream:
+        start = make_reader(stream).get_summary().statistics.message_start_time
+    change_at = start + 1_000_000_000
+    changed = tmp_path / "changed.mcap"
+    event = parameter_event("/adaptive_controller", "force_gain", [0.04])
+    copy_bag(recorded, changed, extra=[("/parameter_events", change_at, event)])
+    summary = rerun(changed, tmp_path / "follows")
+    assert [entry["changes"] for entry in summary["recorded_runtime_changes_applied"]] == [{"force_gain": [0.04]}]
+    series = read_series_csv(tmp_path / "follows" / "rerun.csv")
+    difference = np.max(np.abs(series["torque_difference"]), axis=1)
+    before = series["stamp_ns"] < change_at - 10_000_000
+    after = series["stamp_ns"] > change_at + 10_000_000
+    assert np.max(difference[before]) <= 1e-9
+    assert np.max(difference[after]) > 0.1
+    pinned = rerun(changed, tmp_path / "pinned", "--set", "force_gain=[0.02]")
+    assert pinned["recorded_runtime_changes_applied"] == []
+    assert pinned["max_abs_torque_difference"] <= 1e-9
+
+
+def test_rerun_errors_are_clear(recorded: Path, tmp_path: Path) -> None:
+    bare = tmp_path / "bare.mcap"
+    copy_bag(recorded, bare, metadata=False)
+    cases = [
+        ((str(bare),), "no recorded parameters of /adaptive_controller"),
+        ((str(recorded), "--set", "no_such_gain=1"), "not a parameter of the controller"),
+        ((str(recorded), "--set", "force_gain"), "expected name=value"),
+        ((str(recorded), "--set", "force_gain=[-1.0]"), "force_gain"),
+        ((str(tmp_path / "missing.mcap"),), "no such file"),
+    ]
+    for args, expected in cases:
+        result = analyze_bag("--rerun", *args, "--out", str(tmp_path / "err"))
+        assert result.returncode == 2, (args, result.stdout, result.stderr)
+        assert expected in result.stderr and "Traceback" not in result.stderr, (args, result.stderr)
