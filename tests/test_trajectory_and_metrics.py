@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_force_control.metrics import compute_metrics
+from adaptive_force_control.metrics import compute_metrics, estimate_errors
 from adaptive_force_control.scenario import build_trajectory, load_scenario
 from adaptive_force_control.trajectory import Harmonics
 
@@ -70,3 +70,12 @@ def test_divergence_is_the_first_large_error_or_the_plant_stopping():
     assert compute_metrics(synthetic_series(force_error, time))["divergence_time"] == 1.0
     assert compute_metrics(synthetic_series(force_error, time), fault_time=0.7)["divergence_time"] == 0.7
     assert compute_metrics(synthetic_series([0.0] * 5, time), fault_time=1.9)["diverged"] is True
+
+
+def test_estimate_errors_are_final_minus_true_element_by_element():
+    m = compute_metrics(synthetic_series([0.0] * 3, np.array([0.0, 0.5, 1.0])))
+    errors = estimate_errors(m, [0.5, 2.5, 3.0], [0.25])
+    assert errors["final_beta_hat_error"] == pytest.approx([0.5, -0.5, 0.0])
+    assert errors["final_mu_hat_error"] == pytest.approx([-0.05])
+    with pytest.raises(ValueError, match="final_beta_hat has 3 elements, the true values 2"):
+        estimate_errors(m, [0.5, 2.5], [0.25])

@@ -71,3 +71,16 @@ def compute_metrics(
     metrics["divergence_time"] = min(times) if times else None
     metrics["simulated_time"] = float(t[-1]) if t.size else 0.0
     return metrics
+
+
+def estimate_errors(
+    metrics: dict[str, Any], true_parameters: list[float], true_friction: list[float]
+) -> dict[str, list[float]]:
+    """The final estimates' errors against the true values, element by element: β̂ − β and μ̂ − μ."""
+    errors = {}
+    for key, true in (("final_beta_hat", true_parameters), ("final_mu_hat", true_friction)):
+        final, true = np.array(metrics[key], dtype=float), np.array(true, dtype=float)
+        if final.shape != true.shape:
+            raise ValueError(f"{key} has {final.size} elements, the true values {true.size}")
+        errors[f"{key}_error"] = (final - true).tolist()
+    return errors
