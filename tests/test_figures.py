@@ -6,7 +6,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from adaptive_force_control.figures import plot_comparisons, plot_run, tangential_force_magnitude
+from adaptive_force_control.figures import plot_comparisons, plot_overlays, plot_run, tangential_force_magnitude
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SAMPLE_TIME = 0.005
@@ -31,6 +31,14 @@ ADAPTATION_FIGURES = [
 ]
 KF_FIGURES = ["fig10_motion_error_kf.png", "fig11_force_error_kf.png"]
 GF_FIGURES = ["fig12_motion_error_gf.png", "fig13_force_error_gf.png"]
+OVERLAY_FIGURES = [
+    "overlay_normal_force.png",
+    "overlay_force_error.png",
+    "overlay_motion_error.png",
+    "overlay_parameter_estimates.png",
+    "overlay_friction_estimate.png",
+    "overlay_torque.png",
+]
 
 
 def _column(values: np.ndarray) -> np.ndarray:
@@ -153,3 +161,17 @@ def test_tangential_force_magnitude():
 def test_tangential_force_magnitude_clips_rounding_below_zero():
     contact_force = np.array([[0.0, -15.0 * (1 - 1e-12)]])
     assert tangential_force_magnitude(contact_force, np.array([-15.0]))[0] == 0.0
+
+
+def test_plot_overlays_of_runs_of_different_lengths_and_sample_times(tmp_path, runs):
+    coarse = {key: values[::2] for key, values in synthetic_series(duration=3.0).items()}  # T = 10 ms
+    overlaid = {"sim": runs["baseline"], "robot": coarse, "diverged": runs["gf_1"]}
+    paths = plot_overlays(
+        overlaid,
+        tmp_path,
+        early=[False, False, True],
+        true_parameters=[TRUE_BETA, None, TRUE_BETA],
+        true_friction=[TRUE_MU, None, (0.3,)],
+    )
+    assert [path.name for path in paths] == OVERLAY_FIGURES
+    assert_valid_pngs(paths)

@@ -210,13 +210,24 @@ def _stable_ylim(curves: Sequence[np.ndarray]) -> tuple[float, float]:
 
 
 def _comparison_panel(
-    runs: Sequence[Series], labels: Sequence[str], key: str, column: int, ylabel: str, scale: float
+    runs: Sequence[Series],
+    labels: Sequence[str],
+    key: str,
+    column: int,
+    ylabel: str,
+    scale: float,
+    early: Sequence[bool] | None = None,
+    keep_in_view: Sequence[float] = (),
 ) -> _Panel:
-    """One quantity of several runs overlaid; a run that ended early is marked at its last sample and clipped."""
+    """One quantity of several runs overlaid; a run that ended early is marked at its last sample and clipped.
+
+    ``early`` says which runs ended early (default: those that end before the longest); the
+    clipped y-range still spans ``keep_in_view``.
+    """
     curves = [scale * series[key][:, column] for series in runs]
-    early = _ended_early(runs)
+    early = _ended_early(runs) if early is None else list(early)
     stable = [curve for curve, ended in zip(curves, early, strict=True) if not ended]
-    ylim = _stable_ylim(stable) if any(early) and stable else None
+    ylim = _stable_ylim([*stable, np.asarray(keep_in_view, dtype=float)]) if any(early) and stable else None
     traces = []
     for i, (series, curve, label, ended) in enumerate(zip(runs, curves, labels, early, strict=True)):
         t = series["time"]
@@ -246,3 +257,96 @@ def plot_comparisons(runs: dict[str, Series], out_dir: Path) -> list[Path]:
         panels = [_comparison_panel(compared, labels, *panel) for panel in _QUANTITIES[quantity]]
         paths.append(_save_figure(out_dir / name, caption, panels))
     return paths
+
+
+def _with_dashed(panel: _Panel, lines: Sequence[tuple[str, np.ndarray, np.ndarray, str]]) -> _Panel:
+    """The panel with dashed lines added, each (colour, time, values, label)."""
+    dashed = [_Trace(t, values, label, {"color": colour, "linestyle": "--"}) for colour, t, values, label in lines]
+    return panel._replace(traces=panel.traces + dashed)
+
+
+def _normal_force_panel(runs: Sequence[Series], labels: Sequence[str], early: Sequence[bool]) -> _Panel:
+    """lambda of each run, and its lambda_d dashed in the same colour."""
+    panel = _comparison_panel(runs, labels, "normal_force", 0, r"$\lambda$ (N)", 1.0, early)
+    references = [
+        (f"C{i}", series["time"], series["normal_force_reference"][:, 0], rf"{label} $\lambda_d$")
+        for i, (series, label) in enumerate(zip(runs, labels, strict=True))
+    ]
+    return _with_dashed(panel, references)
+
+
+def _estimate_panel(
+    runs: Sequence[Series],
+    labels: Sequence[str],
+    early: Sequence[bool],
+    key: str,
+    column: int,
+    symbol: str,
+    true_values: Sequence[Sequence[float] | None],
+) -> _Panel:
+    """One estimated element of each run, and the true values (where known) dashed.
+
+    A true value of one run is drawn in its colour; one that several runs share, once in black.
+    """
+    sharing: dict[float, list[int]] = {}
+    for i, true in enumerate(true_values):
+        if true is not None:
+            sharing.setdefault(float(true[column]), []).append(i)
+    panel = _comparison_panel(runs, labels, key, column, rf"$\hat{symbol}$", 1.0, early, list(sharing))
+    truths = [
+        (
+            f"C{members[0]}" if len(members) == 1 else "k",
+            np.array([0.0, max(runs[i]["time"][-1] for i in members)]),
+            np.full(2, value),
+            f"{', '.join(labels[i] for i in members)}: ${symbol}$ = {value:g}",
+        )
+        for value, members in sharing.items()
+    ]
+    return _with_dashed(panel, truths)
+
+
+def plot_overlays(
+    runs: dict[str, Series],
+    out_dir: Path,
+    early: Sequence[bool],
+    true_parameters: Sequence[Sequence[float] | None],
+    true_friction: Sequence[Sequence[float] | None],
+) -> list[Path]:
+    """Write figures that overlay any runs, one trace each on its own time axis, into out_dir.
+
+    lambda with lambda_d, e_f, e_p, beta_hat and mu_hat with each run's true values (None where
+    unknown) dashed, and the torque. ``early`` marks the runs that ended early (marked and
+    clipped as in the paper's comparisons). Returns the written paths in order.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    labels, series = list(runs), list(runs.values())
+
+    def panels(key: str, ylabel: str, scale: float = 1.0) -> list[_Panel]:
+        columns = series[0][key].shape[1]
+        return [_comparison_panel(series, labels, key, j, ylabel.format(j + 1), scale, early) for j in range(columns)]
+
+    def estimates(key: str, symbol: str, true_values: Sequence[Sequence[float] | None]) -> list[_Panel]:
+        columns = series[0][key].shape[1]
+        return [
+            _estimate_panel(series, labels, early, key, j, symbol.format(j + 1), true_values) for j in range(columns)
+        ]
+
+    figures = {
+        "overlay_normal_force.png": (
+            r"normal force $\lambda$ and $\lambda_d$",
+            [_normal_force_panel(series, labels, early)],
+        ),
+        "overlay_force_error.png": ("force tracking error $e_f$", panels("force_error", "$e_f$ (N)")),
+        "overlay_motion_error.png": ("position tracking error $e_p$", panels("motion_error", "$e_p$ (mm)", 1e3)),
+        "overlay_parameter_estimates.png": (
+            r"estimated robot parameters $\hat\beta$ (kg m$^2$)",
+            estimates("parameter_estimate", r"\beta_{}", true_parameters),
+        ),
+        "overlay_friction_estimate.png": (
+            r"estimated surface friction coefficient $\hat\mu$",
+            estimates("friction_estimate", r"\mu", true_friction),
+        ),
+        "overlay_torque.png": ("joint torque", panels("torque", r"$\tau_{}$ (N m)")),
+    }
+    return [_save_figure(out_dir / name, caption, stacked) for name, (caption, stacked) in figures.items()]
