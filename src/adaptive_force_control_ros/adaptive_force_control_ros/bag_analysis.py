@@ -6,23 +6,32 @@ are aligned by stamp into the same time series the in-process runner produces, a
 same metrics and figures are computed from them. Time is counted from the start of the
 motion (the /reference header stamp), so a bag stamped on a robot's or the system's clock
 reads like a simulated one. Where the bag holds the simulator's ~/ground_truth, the
-plant's true errors against the recorded reference are computed too (``true_*`` metrics).
+plant's true errors against the recorded reference are computed too (``true_*`` metrics);
+with the plant's true beta and mu (a scenario file, else the plant simulator's parameters
+recorded in the bag) the final estimates' errors. What a bag does not allow (a robot's has
+no ground truth) is listed with the reason under ``not_made``.
+
+Two or more bags are each analysed into their own folder and compared (``bag_comparison``).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from mcap.exceptions import McapError
 from mcap_ros2.reader import read_ros2_messages
 
-from adaptive_force_control.metrics import compute_metrics, error_metrics
+from adaptive_force_control.metrics import compute_metrics, error_metrics, estimate_errors
 from adaptive_force_control.reference_trajectory import NS, ReferenceBuffer
 from adaptive_force_control.results_io import write_json, write_series_csv
 
+from .bag_comparison import check_labels, default_labels, write_comparison
+from .bag_parameters import node_parameters
 from .reference_conversion import reference_from_message, stamp_ns
 
 #: rcl_interfaces/msg/Log levels at or above which a plant log line explains an early end
@@ -90,11 +99,21 @@ def series_from_bag(
     path: Path, controller: str = "/adaptive_controller", plant: str = "plant_sim"
 ) -> tuple[dict[str, np.ndarray], BagContents]:
     """The run's time series, one row per sample the controller computed from the motion's start on."""
-    contents = BagContents(path, controller, plant)
-    start = motion_start_ns(contents) if contents.signals else 0
+    try:
+        contents = BagContents(path, controller, plant)
+    except McapError as error:
+        raise ValueError(f"{path}: not a readable MCAP file: {error}") from None
+    _require_controller_topics(path, contents, controller)
+    start = motion_start_ns(contents)
     stamps = sorted(stamp for stamp in contents.signals if stamp >= start)
     if not stamps:
-        raise ValueError(f"{path}: no {controller}/signals messages: was the controller running and recorded?")
+        raise ValueError(f"{path}: no {controller}/signals message from the motion's start (first /reference) on")
+    unmatched = sum(stamp not in contents.estimates for stamp in stamps)
+    if unmatched:
+        raise ValueError(
+            f"{path}: {unmatched} of the {len(stamps)} {controller}/signals samples have no "
+            f"{controller}/estimates message with their stamp"
+        )
     names = contents.signal_names
     values = np.array([contents.signals[s] for s in stamps])
     series: dict[str, np.ndarray] = {"time": (np.array(stamps) - start) / NS}
@@ -115,6 +134,20 @@ def series_from_bag(
     series["friction_estimate"] = estimates[:, -m:]
     series["q_sigma_min"] = values[:, names.index("q_sigma_min")]
     return series, contents
+
+
+def _require_controller_topics(path: Path, contents: BagContents, controller: str) -> None:
+    """Raise ValueError naming the controller's topics the bag holds no message of."""
+    missing = [
+        f"{controller}/{name}"
+        for name, held in (("signals", contents.signals), ("estimates", contents.estimates))
+        if not held
+    ]
+    if missing:
+        raise ValueError(
+            f"{path}: no {' and no '.join(missing)} messages: the analysis needs the controller's ~/signals "
+            "and ~/estimates (was the controller running and recorded?)"
+        )
 
 
 def motion_start_ns(contents: BagContents) -> int:
@@ -150,83 +183,219 @@ def true_errors(contents: BagContents) -> dict[str, np.ndarray] | None:
     return {key: np.array(value) for key, value in rows.items()} if rows["time"] else None
 
 
+@dataclass(frozen=True)
+class PlantTruth:
+    """The plant's true beta and mu, and where they were read."""
+
+    parameters: list[float]
+    friction: list[float]
+    source: str
+
+
+class Analysis(NamedTuple):
+    """One bag's analysis: its metrics (as in metrics.json) and time series."""
+
+    metrics: dict[str, Any]
+    series: dict[str, np.ndarray]
+
+
+def truth_from_scenario(path: Path) -> PlantTruth:
+    """The true beta and mu of a scenario file's plant_sim section."""
+    from adaptive_force_control.scenario import load_scenario
+
+    plant = load_scenario(path).plant
+    return PlantTruth(list(plant["parameters"]), list(plant["friction"]), f"scenario {path}")
+
+
+def truth_from_bag(bag: Path, plant: str = "plant_sim") -> PlantTruth | None:
+    """The true beta and mu from the plant simulator's parameters recorded in the bag, or None."""
+    recorded = node_parameters(bag, plant) or {}
+    if "parameters" not in recorded or "friction" not in recorded:
+        return None
+    return PlantTruth(list(recorded["parameters"]), list(recorded["friction"]), f"bag ({plant} parameters)")
+
+
+def _not_made(item: str, reason: str) -> dict[str, str]:
+    return {"item": item, "reason": reason}
+
+
+def _why_no_true_errors(contents: BagContents, plant: str) -> str:
+    if not contents.ground_truth:
+        return (
+            f"the bag has no /{plant}/ground_truth (only the free-running simulator publishes it; a robot has "
+            "none, and in lockstep the measurements are the plant's own values)"
+        )
+    if not contents.references:
+        return "the bag has no /reference to compare the ground truth with"
+    return f"no /{plant}/ground_truth sample lies within the recorded /reference"
+
+
+def not_made(
+    contents: BagContents, truth: PlantTruth | None, true_errors_made: bool, plant: str = "plant_sim"
+) -> list[dict[str, str]]:
+    """What the analysis could not make from this bag, each with the reason."""
+    items = []
+    if not true_errors_made:
+        items.append(_not_made("true motion and force errors (true_* metrics)", _why_no_true_errors(contents, plant)))
+    if truth is None:
+        items.append(
+            _not_made(
+                "estimates vs true parameters (true beta, mu in the figures; final_*_hat_error)",
+                f"no true parameters (no {plant} parameters in the bag, no --scenario)",
+            )
+        )
+    if not contents.states:
+        items.append(_not_made("joint positions and velocities (q, qd)", "the bag has no /joint_states"))
+    if not contents.references:
+        items.append(
+            _not_made("time from the motion's start", "the bag has no /reference: time counts from the first sample")
+        )
+    return items
+
+
 def analyse(
     bag: Path,
     out_dir: Path,
     duration: float | None,
     divergence_threshold: float,
     figures: bool,
-    true_parameters: list[float] | None = None,
-    true_friction: list[float] | None = None,
-) -> dict[str, Any]:
-    """metrics.json, timeseries.csv and figures of a recorded run, from the bag alone."""
+    truth: PlantTruth | None = None,
+) -> Analysis:
+    """metrics.json, timeseries.csv and figures of a recorded run, from the bag alone.
+
+    ``truth`` (the plant's true beta and mu) adds the final estimates' errors and the true
+    values in the figures; what the bag does not allow is listed under ``not_made``.
+    """
     series, contents = series_from_bag(bag)
     t = series["time"]
-    sample_time = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    sample_interval = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     # (a free-running driver's last sample may fall up to one jittered period before the end)
-    ended_early = duration is not None and t[-1] < duration - 2.0 * sample_time
+    ended_early = duration is not None and t[-1] < duration - 2.0 * sample_interval
     metrics = compute_metrics(series, divergence_threshold, float(t[-1]) if ended_early else None)
     metrics.update(
         bag=str(bag),
         samples=len(t),
+        sample_interval=sample_interval,
         topic_message_counts=contents.topic_counts,
         termination="ended early" if ended_early else "completed",
         termination_message=" | ".join(contents.plant_errors),
     )
-    truth = true_errors(contents)
+    truth_errors = true_errors(contents)
+    if truth_errors is not None:
+        errors = error_metrics(truth_errors["time"], truth_errors["motion_error"], truth_errors["force_error"])
+        metrics.update({f"true_{key}": value for key, value in errors.items()})
+        metrics["true_samples"] = len(truth_errors["time"])
     if truth is not None:
-        for key, value in error_metrics(truth["time"], truth["motion_error"], truth["force_error"]).items():
-            metrics[f"true_{key}"] = value
-        metrics["true_samples"] = len(truth["time"])
+        try:
+            metrics.update(estimate_errors(metrics, truth.parameters, truth.friction))
+        except ValueError as error:
+            raise ValueError(f"{bag}: true values from {truth.source}: {error}") from None
+        metrics.update(plant_beta=truth.parameters, plant_mu=truth.friction, plant_parameters_source=truth.source)
+    metrics["not_made"] = not_made(contents, truth, truth_errors is not None)
     write_json(metrics, out_dir / "metrics.json")
     write_series_csv(series, out_dir / "timeseries.csv")
     if figures:
         from adaptive_force_control.figures import plot_run
 
-        plot_run(series, out_dir, title=bag.stem, true_parameters=true_parameters, true_friction=true_friction)
-    return metrics
+        plot_run(
+            series,
+            out_dir,
+            title=bag.stem,
+            true_parameters=truth.parameters if truth else None,
+            true_friction=truth.friction if truth else None,
+        )
+    return Analysis(metrics, series)
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="analyze_bag", description="Metrics and figures of a recorded run, computed from its MCAP file alone."
+        prog="analyze_bag",
+        description="Metrics and figures of recorded runs, computed from their MCAP files alone. One bag: its "
+        "analysis. Two or more: each one's analysis in OUT/<label>/, and their comparison in OUT.",
     )
-    parser.add_argument("bag", type=Path, help="the run's .mcap file")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: the bag's folder)")
+    parser.add_argument("bags", type=Path, nargs="+", metavar="bag", help="a run's .mcap file")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="output folder (one bag: default the bag's folder; required to compare)"
+    )
     parser.add_argument(
         "--duration", type=float, default=None, help="planned simulated time (s): a shorter run ended early"
     )
     parser.add_argument("--divergence-threshold", type=float, default=50.0, help="|e_f| (N) that counts as diverged")
-    parser.add_argument("--scenario", type=Path, default=None, help="scenario file: true beta and mu for the figures")
+    parser.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="scenario file: the true beta and mu (default: the plant_sim parameters recorded in each bag)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    args = parser.parse_args(argv)
-    if not args.bag.is_file():
-        print(f"error: {args.bag}: no such file", file=sys.stderr)
-        return 2
-    true_parameters = true_friction = None
-    if args.scenario is not None:
-        from adaptive_force_control.scenario import load_scenario
+    comparison = parser.add_argument_group("comparing two or more bags")
+    comparison.add_argument(
+        "--labels", nargs="+", default=None, help="one name per bag (default: the bag's folder name, made unique)"
+    )
+    return parser
 
-        scenario = load_scenario(args.scenario)
-        true_parameters, true_friction = scenario.plant["parameters"], scenario.plant["friction"]
+
+def _check_files(args: argparse.Namespace) -> None:
+    given = [*args.bags, *([args.scenario] if args.scenario is not None else [])]
+    missing = [str(path) for path in given if not path.is_file()]
+    if missing:
+        raise ValueError(f"{', '.join(missing)}: no such file")
+
+
+def _print_summary(bag: Path, metrics: dict[str, Any]) -> None:
+    """One line of results, then what was not made and why."""
+    print(
+        f"{bag}: {metrics['samples']} samples, rms e_p = {metrics['rms_e_p']:.3e} m, "
+        f"rms e_f = {metrics['rms_e_f']:.3f} N, diverged: {metrics['diverged']}"
+    )
+    for entry in metrics["not_made"]:
+        print(f"  not made: {entry['item']}: {entry['reason']}")
+
+
+def _analyse_bag(args: argparse.Namespace, bag: Path, out_dir: Path, truth: PlantTruth | None) -> Analysis:
+    """One bag's analysis into out_dir, its true values from ``truth`` else from the bag; summary printed."""
+    analysis = analyse(
+        bag, out_dir, args.duration, args.divergence_threshold, not args.no_figures, truth or truth_from_bag(bag)
+    )
+    _print_summary(bag, analysis.metrics)
+    return analysis
+
+
+def _analyse_one(args: argparse.Namespace, truth: PlantTruth | None) -> int:
+    """The analysis of one bag in --out (default: the bag's folder)."""
+    if args.labels is not None:
+        raise ValueError("--labels names the runs of a comparison: give two or more bags")
+    _analyse_bag(args, args.bags[0], args.out or args.bags[0].parent, truth)
+    return 0
+
+
+def _compare(args: argparse.Namespace, truth: PlantTruth | None) -> int:
+    """Each bag's analysis in OUT/<label>/, and their comparison in OUT."""
+    if args.out is None:
+        raise ValueError(f"comparing {len(args.bags)} bags needs --out DIR")
+    if args.labels is not None:
+        check_labels(args.labels, len(args.bags))
+    labels = args.labels or default_labels(args.bags)
+    analyses = {
+        label: _analyse_bag(args, bag, args.out / label, truth) for label, bag in zip(labels, args.bags, strict=True)
+    }
+    series = None if args.no_figures else {label: analysis.series for label, analysis in analyses.items()}
+    write_comparison({label: analysis.metrics for label, analysis in analyses.items()}, args.out, series)
+    print(f"comparison of {len(labels)} runs: {args.out / 'comparison.md'}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """analyze_bag: exit 0 when analysed, 2 with the reason on an unusable argument or bag."""
+    args = _parser().parse_args(argv)
     try:
-        metrics = analyse(
-            args.bag,
-            args.out or args.bag.parent,
-            args.duration,
-            args.divergence_threshold,
-            not args.no_figures,
-            true_parameters,
-            true_friction,
-        )
+        _check_files(args)
+        truth = truth_from_scenario(args.scenario) if args.scenario is not None else None
+        mode = _analyse_one if len(args.bags) == 1 else _compare
+        return mode(args, truth)
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(
-        f"{args.bag}: {metrics['samples']} samples, rms e_p = {metrics['rms_e_p']:.3e} m, "
-        f"rms e_f = {metrics['rms_e_f']:.3f} N, diverged: {metrics['diverged']}"
-    )
-    return 0
 
 
 if __name__ == "__main__":
