@@ -118,12 +118,12 @@ def test_rerun_with_the_recorded_parameters_reproduces_every_recorded_command(re
     summary = rerun(recorded, tmp_path)
     assert summary["parameters_from"].startswith("the bag")
     assert summary["recorded_samples"] == summary["rerun_samples"] == summary["samples_compared"] == SAMPLES
-    assert summary["recorded_only"] == summary["rerun_only"] == 0
+    assert summary["recorded_only"] == summary["new_only"] == 0
     assert summary["max_abs_torque_difference"] <= 1e-9
     assert summary["max_abs_estimate_difference"] <= 1e-12
     series = read_series_csv(tmp_path / "rerun.csv")
     assert len(series["time"]) == SAMPLES
-    np.testing.assert_allclose(series["rerun_torque"], series["recorded_torque"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(series["new_torque"], series["recorded_torque"], rtol=0, atol=1e-9)
     assert np.max(np.abs(series["recorded_torque"])) > 1.0  # a real run, not zeros on both sides
 
 
@@ -133,7 +133,7 @@ def test_rerun_with_a_changed_gain_differs_and_says_by_how_much(recorded: Path, 
     assert summary["samples_compared"] == SAMPLES
     assert summary["max_abs_torque_difference"] > 0.1
     series = read_series_csv(tmp_path / "rerun.csv")
-    difference = series["rerun_torque"] - series["recorded_torque"]
+    difference = series["new_torque"] - series["recorded_torque"]
     np.testing.assert_allclose(series["torque_difference"], difference, rtol=0, atol=1e-12)
     assert summary["max_abs_torque_difference"] == pytest.approx(np.max(np.abs(difference)), rel=1e-12)
 

@@ -13,8 +13,8 @@ ones; a changed controller's commands are what it would have commanded at those 
 not the run it would have produced. With unchanged parameters the commands equal the
 recorded ones (the ~/signals ``torque.*`` of each computed sample).
 
-Writes ``rerun.csv`` (per sample: recorded and re-run torque and estimates, and their
-differences) and ``rerun.json`` (the summary), and prints the summary.
+Writes ``rerun.csv`` (per sample: recorded and re-run (``new_*``) torque and estimates, and
+the torque difference) and ``rerun.json`` (the summary), and prints the summary.
 """
 
 from __future__ import annotations
@@ -64,13 +64,18 @@ _PARAMETER_FIELDS = {
 
 
 @dataclass
-class RerunResult:
-    """The re-run's samples beside the recorded ones, keyed by the state's stamp (ns)."""
+class Samples:
+    """Torque and estimates of computed samples, keyed by the state's stamp (ns)."""
 
     torque: dict[int, np.ndarray] = field(default_factory=dict)
     estimates: dict[int, np.ndarray] = field(default_factory=dict)
-    recorded_torque: dict[int, np.ndarray] = field(default_factory=dict)
-    recorded_estimates: dict[int, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class RerunResult:
+    """What the re-run computed."""
+
+    samples: Samples = field(default_factory=Samples)
     commands: int = 0  # every torque the loop commanded (computed samples and safe answers)
     inputs: int = 0
     applied_changes: list[tuple[int, dict[str, Any]]] = field(default_factory=list)
@@ -117,32 +122,38 @@ def parse_settings(settings: list[str]) -> dict[str, Any]:
     return changes
 
 
+def commanded_samples(bag: Path, controller: str = "/adaptive_controller") -> Samples:
+    """The torque (``torque.*`` of ~/signals: what was commanded) and the estimates of each computed sample."""
+    node = "/" + controller.lstrip("/")
+    signals_topic, estimates_topic = f"{node}/signals", f"{node}/estimates"
+    samples = Samples()
+    columns: list[int] | None = None
+    for message in read_ros2_messages(str(bag), topics=[signals_topic, estimates_topic]):
+        msg = message.ros_msg
+        if message.channel.topic == signals_topic:
+            if columns is None:
+                columns = [i for i, name in enumerate(msg.name) if name.startswith("torque.")]
+            samples.torque[stamp_ns(msg.header.stamp)] = np.array([msg.position[i] for i in columns])
+        else:
+            samples.estimates[stamp_ns(msg.header.stamp)] = np.array(msg.position)
+    return samples
+
+
 def rerun(
     bag: Path, parameters: dict[str, Any], fixed: set[str], controller: str = "/adaptive_controller"
 ) -> RerunResult:
-    """Feed the bag's inputs to a fresh ControlLoop; collect its commands beside the recorded ones."""
+    """Feed the bag's inputs to a fresh ControlLoop; collect what it commands at each computed sample."""
     loop = ControlLoop(parameters, TOPICS)
     result = RerunResult()
     node = "/" + controller.lstrip("/")
-    signals_topic, estimates_topic = f"{node}/signals", f"{node}/estimates"
-    torque_columns: list[int] | None = None
     next_watch = None
     started = time.perf_counter()
-    for message in read_ros2_messages(str(bag), log_time_order=True):
+    topics = [JOINT_STATES_TOPIC, WRENCH_TOPIC, REFERENCE_TOPIC, PARAMETER_EVENTS_TOPIC]
+    for message in read_ros2_messages(str(bag), topics=topics, log_time_order=True):
         topic, msg, now = message.channel.topic, message.ros_msg, message.log_time_ns
-        if topic == signals_topic:
-            if torque_columns is None:
-                torque_columns = [i for i, name in enumerate(msg.name) if name.startswith("torque.")]
-            result.recorded_torque[stamp_ns(msg.header.stamp)] = np.array([msg.position[i] for i in torque_columns])
-            continue
-        if topic == estimates_topic:
-            result.recorded_estimates[stamp_ns(msg.header.stamp)] = np.array(msg.position)
-            continue
         if topic == PARAMETER_EVENTS_TOPIC:
             if msg.node == node:
                 apply_recorded_change(loop, msg, now, fixed, result)
-            continue
-        if topic not in (JOINT_STATES_TOPIC, WRENCH_TOPIC, REFERENCE_TOPIC):
             continue
         if next_watch is not None and now >= next_watch:
             if loop.watch(now) is not None:
@@ -157,8 +168,8 @@ def rerun(
             continue
         result.commands += 1
         if answer.step is not None and answer.output is not None:
-            result.torque[answer.stamp_ns] = np.array(answer.torque)
-            result.estimates[answer.stamp_ns] = np.array(loop.estimates(answer))
+            result.samples.torque[answer.stamp_ns] = np.array(answer.torque)
+            result.samples.estimates[answer.stamp_ns] = np.array(loop.estimates(answer))
     result.compute_seconds = time.perf_counter() - started
     result.rejected = loop.rejected
     return result
@@ -197,38 +208,35 @@ def apply_recorded_change(loop: ControlLoop, event: Any, now: int, fixed: set[st
         result.refused_changes.append((now, refusal))
 
 
-def compare(result: RerunResult) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Summary figures and per-sample series of the re-run against the recorded samples."""
-    common = sorted(set(result.torque) & set(result.recorded_torque))
+def compare(new: Samples, recorded: Samples) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Summary figures and per-sample series of ``new`` against the ``recorded`` samples, by stamp."""
+    common = sorted(set(new.torque) & set(recorded.torque))
     if not common:
-        raise ValueError("no sample is both recorded (~/signals) and re-run: nothing to compare")
-    start = common[0]
-    torque = np.array([result.torque[s] for s in common])
-    recorded = np.array([result.recorded_torque[s] for s in common])
-    difference = torque - recorded
+        raise ValueError("no computed sample is in both runs (~/signals stamps): nothing to compare")
+    torque = np.array([new.torque[s] for s in common])
+    recorded_torque = np.array([recorded.torque[s] for s in common])
+    difference = torque - recorded_torque
     series = {
-        "time": (np.array(common) - start) / NS,
+        "time": (np.array(common) - common[0]) / NS,
         "stamp_ns": np.array(common, dtype=float),
-        "recorded_torque": recorded,
-        "rerun_torque": torque,
+        "recorded_torque": recorded_torque,
+        "new_torque": torque,
         "torque_difference": difference,
     }
     summary: dict[str, Any] = {
         "samples_compared": len(common),
-        "recorded_only": len(set(result.recorded_torque) - set(result.torque)),
-        "rerun_only": len(set(result.torque) - set(result.recorded_torque)),
+        "recorded_only": len(set(recorded.torque) - set(new.torque)),
+        "new_only": len(set(new.torque) - set(recorded.torque)),
         "max_abs_torque_difference": float(np.max(np.abs(difference))),
         "rms_torque_difference": float(np.sqrt(np.mean(difference**2))),
         "max_abs_torque_difference_per_joint": np.max(np.abs(difference), axis=0).tolist(),
     }
-    with_estimates = [s for s in common if s in result.recorded_estimates and s in result.estimates]
-    if with_estimates:
-        estimates = np.array([result.estimates[s] for s in with_estimates])
-        recorded_estimates = np.array([result.recorded_estimates[s] for s in with_estimates])
+    if all(s in new.estimates and s in recorded.estimates for s in common):
+        estimates = np.array([new.estimates[s] for s in common])
+        recorded_estimates = np.array([recorded.estimates[s] for s in common])
         summary["max_abs_estimate_difference"] = float(np.max(np.abs(estimates - recorded_estimates)))
-        if len(with_estimates) == len(common):
-            series["recorded_estimates"] = recorded_estimates
-            series["rerun_estimates"] = estimates
+        series["recorded_estimates"] = recorded_estimates
+        series["new_estimates"] = estimates
     return summary, series
 
 
@@ -238,8 +246,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     changes = parse_settings(args.set)
     parameters = {**parameters, **changes}
     result = rerun(args.bag, parameters, set(changes), args.controller)
-    summary, series = compare(result)
-    samples = len(result.torque)
+    recorded = commanded_samples(args.bag, args.controller)
+    summary, series = compare(result.samples, recorded)
+    samples = len(result.samples.torque)
     summary.update(
         bag=str(args.bag),
         open_loop=OPEN_LOOP_NOTE,
@@ -248,7 +257,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         recorded_runtime_changes_applied=[{"log_time_ns": t, "changes": c} for t, c in result.applied_changes],
         recorded_runtime_changes_refused=[{"log_time_ns": t, "reason": r} for t, r in result.refused_changes],
         rerun_samples=samples,
-        recorded_samples=len(result.recorded_torque),
+        recorded_samples=len(recorded.torque),
         rerun_commands=result.commands,
         inputs=result.inputs,
         rejected_inputs=result.rejected,
@@ -268,7 +277,7 @@ def print_summary(summary: dict[str, Any], out: Path) -> None:
         f"{summary['rerun_samples']} samples re-run ({summary['samples_per_second']:.0f} samples/s); "
         f"{summary['samples_compared']} compared with the recorded commands: max |d tau| = "
         f"{summary['max_abs_torque_difference']:.3e} N m, rms {summary['rms_torque_difference']:.3e} N m; "
-        f"recorded only: {summary['recorded_only']}, re-run only: {summary['rerun_only']}"
+        f"recorded only: {summary['recorded_only']}, re-run only: {summary['new_only']}"
     )
     print(f"written: {out / 'rerun.json'}, {out / 'rerun.csv'}")
 
