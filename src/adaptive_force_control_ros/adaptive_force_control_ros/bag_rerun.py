@@ -33,11 +33,11 @@ from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.control_loop import SCHEMA, ControlLoop, InputTopics
 from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.reference_trajectory import NS
 from adaptive_force_control.results_io import write_json, write_series_csv
 from adaptive_force_control.scenario import CONTROLLER_NODE, load_scenario
 
 from .bag_parameters import node_parameters
+from .command_comparison import Samples, commanded_samples, compare
 from .reference_conversion import reference_from_message, stamp_ns
 from .topic_names import JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, REFERENCE_TOPIC, WRENCH_TOPIC
 
@@ -61,14 +61,6 @@ _PARAMETER_FIELDS = {
     8: "double_array_value",
     9: "string_array_value",
 }
-
-
-@dataclass
-class Samples:
-    """Torque and estimates of computed samples, keyed by the state's stamp (ns)."""
-
-    torque: dict[int, np.ndarray] = field(default_factory=dict)
-    estimates: dict[int, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass
@@ -120,23 +112,6 @@ def parse_settings(settings: list[str]) -> dict[str, Any]:
         except yaml.YAMLError as error:
             raise ConfigError(f"--set {setting!r}: value is not valid YAML: {error}") from None
     return changes
-
-
-def commanded_samples(bag: Path, controller: str = "/adaptive_controller") -> Samples:
-    """The torque (``torque.*`` of ~/signals: what was commanded) and the estimates of each computed sample."""
-    node = "/" + controller.lstrip("/")
-    signals_topic, estimates_topic = f"{node}/signals", f"{node}/estimates"
-    samples = Samples()
-    columns: list[int] | None = None
-    for message in read_ros2_messages(str(bag), topics=[signals_topic, estimates_topic]):
-        msg = message.ros_msg
-        if message.channel.topic == signals_topic:
-            if columns is None:
-                columns = [i for i, name in enumerate(msg.name) if name.startswith("torque.")]
-            samples.torque[stamp_ns(msg.header.stamp)] = np.array([msg.position[i] for i in columns])
-        else:
-            samples.estimates[stamp_ns(msg.header.stamp)] = np.array(msg.position)
-    return samples
 
 
 def rerun(
@@ -206,38 +181,6 @@ def apply_recorded_change(loop: ControlLoop, event: Any, now: int, fixed: set[st
         result.applied_changes.append((now, changes))
     else:
         result.refused_changes.append((now, refusal))
-
-
-def compare(new: Samples, recorded: Samples) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Summary figures and per-sample series of ``new`` against the ``recorded`` samples, by stamp."""
-    common = sorted(set(new.torque) & set(recorded.torque))
-    if not common:
-        raise ValueError("no computed sample is in both runs (~/signals stamps): nothing to compare")
-    torque = np.array([new.torque[s] for s in common])
-    recorded_torque = np.array([recorded.torque[s] for s in common])
-    difference = torque - recorded_torque
-    series = {
-        "time": (np.array(common) - common[0]) / NS,
-        "stamp_ns": np.array(common, dtype=float),
-        "recorded_torque": recorded_torque,
-        "new_torque": torque,
-        "torque_difference": difference,
-    }
-    summary: dict[str, Any] = {
-        "samples_compared": len(common),
-        "recorded_only": len(set(recorded.torque) - set(new.torque)),
-        "new_only": len(set(new.torque) - set(recorded.torque)),
-        "max_abs_torque_difference": float(np.max(np.abs(difference))),
-        "rms_torque_difference": float(np.sqrt(np.mean(difference**2))),
-        "max_abs_torque_difference_per_joint": np.max(np.abs(difference), axis=0).tolist(),
-    }
-    if all(s in new.estimates and s in recorded.estimates for s in common):
-        estimates = np.array([new.estimates[s] for s in common])
-        recorded_estimates = np.array([recorded.estimates[s] for s in common])
-        summary["max_abs_estimate_difference"] = float(np.max(np.abs(estimates - recorded_estimates)))
-        series["recorded_estimates"] = recorded_estimates
-        series["new_estimates"] = estimates
-    return summary, series
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
