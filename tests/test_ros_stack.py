@@ -95,7 +95,7 @@ def test_colcon_build_puts_the_executables_where_ros2_run_looks(tmp_path):
     ).stdout.strip()
     assert Path(prefix) == install / "adaptive_force_control_ros"
     executables = sorted(p.name for p in (Path(prefix) / "lib" / "adaptive_force_control_ros").iterdir())
-    assert executables == ["adaptive_controller", "analyze_bag", "plant_sim", "recorder", "trajectory"]
+    assert executables == ["adaptive_controller", "analyze_bag", "plant_sim", "player", "recorder", "trajectory"]
     assert all(os.access(Path(prefix) / "lib" / "adaptive_force_control_ros" / e, os.X_OK) for e in executables)
     site = install / "adaptive_force_control" / "lib" / "python3.11" / "site-packages"
     assert (site / "adaptive_force_control" / "controller.py").is_file()

@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 import yaml
 import zstandard
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Schema, Statistics
 
@@ -177,14 +178,18 @@ def _parse_records(
         if opcode == Opcode.MESSAGE and length >= _MESSAGE_HEAD.size:
             channel_id, _, log_time, publish_time = _MESSAGE_HEAD.unpack_from(buffer, body_at)
             messages.append((log_time, publish_time, channel_id, buffer[body_at + _MESSAGE_HEAD.size : position]))
-        elif opcode == Opcode.SCHEMA:
-            schema = Schema.read(ReadDataStream(BytesIO(buffer[body_at:position])))
-            schemas.setdefault(schema.id, schema)
-        elif opcode == Opcode.CHANNEL:
-            channel = Channel.read(ReadDataStream(BytesIO(buffer[body_at:position])))
-            channels.setdefault(
-                channel.id, _Channel(channel.topic, channel.message_encoding, channel.schema_id, channel.metadata)
-            )
+        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            stream = ReadDataStream(BytesIO(buffer[body_at:position]))
+            try:
+                record = Schema.read(stream) if opcode == Opcode.SCHEMA else Channel.read(stream)
+            except (McapError, struct.error, UnicodeDecodeError) as error:
+                raise _UnreadableBlockError(f"a {Opcode(opcode).name.lower()} record does not parse: {error}") from None
+            if isinstance(record, Schema):
+                schemas.setdefault(record.id, record)
+            else:
+                channels.setdefault(
+                    record.id, _Channel(record.topic, record.message_encoding, record.schema_id, record.metadata)
+                )
     return messages
 
 
@@ -290,7 +295,11 @@ class McapFile:
                     loose.append((position, record_end, log_time))
                     self.message_counts[channel_id] = self.message_counts.get(channel_id, 0) + 1
                 else:
-                    _parse_records(head + body, self.schemas, self.channels)
+                    try:
+                        _parse_records(head + body, self.schemas, self.channels)
+                    except _UnreadableBlockError as error:
+                        self.cut = f"has an unreadable record at byte {position} ({error}); reading stops there"
+                        break
             else:
                 self._add_loose(loose)
                 if opcode == Opcode.CHUNK:
@@ -319,10 +328,10 @@ class McapFile:
         """Register the chunk record at ``offset`` as a block; count its messages; their number."""
         try:
             start, end, records = _chunk_content(record[_RECORD_HEAD.size :], complete)
+            messages = _parse_records(records, self.schemas, self.channels)
         except _UnreadableBlockError as error:
             self._warn(f"{self.path}: skipping the chunk at byte {offset}: {error}")
             return 0
-        messages = _parse_records(records, self.schemas, self.channels)
         if not messages:
             return 0
         for _, _, channel_id, _ in messages:
@@ -349,9 +358,12 @@ class McapFile:
             data = stream.read(block.length)
         if len(data) < block.length and block.complete:
             raise _UnreadableBlockError(f"only {len(data)} of its {block.length} bytes are in the file")
-        if block.is_chunk:
-            _, _, data = _chunk_content(data[_RECORD_HEAD.size :], block.complete)
-        return _parse_records(data, self.schemas, self.channels)
+        try:
+            if block.is_chunk:
+                _, _, data = _chunk_content(data[_RECORD_HEAD.size :], block.complete)
+            return _parse_records(data, self.schemas, self.channels)
+        except struct.error as error:
+            raise _UnreadableBlockError(f"malformed records: {error}") from None
 
     def block_times(self, block: _Block) -> list[tuple[int, int]]:
         """(log time, channel id) of every message of ``block``, from its message index where it has one."""
