@@ -7,8 +7,10 @@
 #   ./run.sh --in-process [--scenario FILE] [--out DIR] ...   the same scenario in one process
 #   ./run.sh --paper --out DIR                                 all Section 4 scenarios + report.md
 #   ./run.sh --sensitivity                                     the paper's open modelling choices
+#   ./run.sh --replay BAG [player options]                     play a bag into the graph (--replay --help)
 #   ./run.sh --help
 set -euo pipefail
+caller_dir="$PWD"
 cd "$(dirname "$0")"
 in_process=false
 for arg in "$@"; do
@@ -18,6 +20,10 @@ for arg in "$@"; do
 done
 source scripts/venv.sh
 ensure_venv
+if [ "${1:-}" = --replay ]; then
+  shift
+  AFC_CALLER_DIR="$caller_dir" exec scripts/replay.sh "$@"
+fi
 if $in_process; then
   PYTHONPATH="$PWD/src/adaptive_force_control${PYTHONPATH:+:$PYTHONPATH}" \
     exec "$VENV/bin/python" -m adaptive_force_control.cli "$@"

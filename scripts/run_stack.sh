@@ -2,12 +2,14 @@
 # Run one scenario through the ROS 2 graph and analyse the bag it writes. Called by run.sh
 # (which prepares the venv); see ./run.sh --help.
 set -euo pipefail
+source scripts/ros_common.sh
 
 usage() {
   cat <<'USAGE'
 usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S] [--sim-clock]]
                 [--out DIR] [--no-figures] [--startup-timeout S]
        ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
+       ./run.sh --replay BAG [player options]   play a bag into the graph (./run.sh --replay --help)
 
 Runs the scenario through the ROS 2 graph: recorder, adaptive_controller, trajectory and
 plant_sim nodes of adaptive_force_control_ros, started with `ros2 run` (or, without a ros2
@@ -92,41 +94,7 @@ PYCODE
 )" || exit 2
 rm -f "$out/run.mcap"
 
-echo "building the workspace (colcon build in ros2_ws) ..."
-(cd ros2_ws && colcon build --event-handlers console_cohesion- > "$out/logs/colcon.log" 2>&1) || {
-  echo "error: colcon build failed; last lines of $out/logs/colcon.log:" >&2
-  tail -n 30 "$out/logs/colcon.log" >&2
-  exit 1
-}
-set +u
-# shellcheck disable=SC1091
-source ros2_ws/install/setup.bash
-set -u
-
-# `ros2 run PKG EXE ARGS`, or what it does: find PKG's prefix in the ament index and run
-# the one executable <prefix>/lib/PKG/EXE.
-# Background jobs of a non-interactive shell ignore SIGINT; `env --default-signal` gives the
-# node (or ros2 run, which forwards it) back its Ctrl-C, so that SIGINT stops it cleanly.
-ros2_run() {
-  local package="$1" executable="$2"
-  shift 2
-  if command -v ros2 >/dev/null 2>&1; then
-    exec nice -n "${NODE_NICE:-0}" env --default-signal=INT ros2 run "$package" "$executable" "$@"
-  fi
-  local prefix
-  IFS=: read -r -a prefixes <<< "${AMENT_PREFIX_PATH:-}"
-  for prefix in "${prefixes[@]}"; do
-    if [ -f "$prefix/share/ament_index/resource_index/packages/$package" ]; then
-      if [ -x "$prefix/lib/$package/$executable" ]; then
-        exec nice -n "${NODE_NICE:-0}" env --default-signal=INT "$prefix/lib/$package/$executable" "$@"
-      fi
-      echo "error: package '$package' has no executable '$executable' in $prefix/lib/$package" >&2
-      exit 1
-    fi
-  done
-  echo "error: package '$package' not found in the ament index (AMENT_PREFIX_PATH=${AMENT_PREFIX_PATH:-})" >&2
-  exit 1
-}
+build_workspace "$out/logs/colcon.log"
 
 declare -A pids=()
 order=()

@@ -575,7 +575,7 @@ def open_bag(path: str | Path, on_warning: Warn | None = None) -> Bag:
     for file_index, mcap_file in enumerate(files):
         if mcap_file.cut is not None:
             played = sum(mcap_file.message_counts.values())
-            note(f"{mcap_file.path} {mcap_file.cut}: the recording was cut there; playing its {played} messages")
+            note(f"{mcap_file.path} {mcap_file.cut}: the recording was cut there; {played} complete messages before it")
         for channel_id, channel in mcap_file.channels.items():
             schema = mcap_file.schemas.get(channel.schema_id)
             listed = directory_topics.get(channel.topic, {})
