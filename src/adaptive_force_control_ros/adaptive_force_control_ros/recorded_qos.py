@@ -10,6 +10,7 @@ Jazzy): if every recorded publisher offered the same compatibility policies (rel
 durability, deadline, liveliness and its lease) the player offers that profile, otherwise
 (and without any recorded profile) rosbag2's default offer, reliable and volatile. History
 is always keep_last; the depth is this player's choice (:data:`PLAYBACK_DEPTH`, see there).
+Policies a publisher cannot be created with (``unknown``) become the default offer's.
 """
 
 from __future__ import annotations
@@ -26,8 +27,9 @@ INFINITE_NS = 2**63 - 1
 _FOXY_INFINITE = {(0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF), divmod(INFINITE_NS, 1_000_000_000)}
 #: keep_last depth of the player's publishers. rosbag2 uses 10; a replay faster than real time
 #: into a reliable reader (a recorder) needs room for the messages not yet acknowledged, so
-#: volatile topics get at least 1000 (the recorder's subscription depth). Transient-local
-#: topics keep their recorded depth: it is how many messages a late subscriber receives.
+#: topics get at least 1000 (the recorder's subscription depth). A transient_local topic whose
+#: bag knows its depth keeps it: it is how many messages a late subscriber receives. (Fast DDS
+#: reports no depth of remote publishers, so bags recorded from its graphs say 0, unknown.)
 PLAYBACK_DEPTH = 1000
 
 # rmw enum values of metadata versions < 9
@@ -153,8 +155,13 @@ def playback_qos(offered: list[RecordedQos]) -> tuple[RecordedQos, bool]:
     """
     mixed = len({profile.compatibility() for profile in offered}) > 1
     chosen = DEFAULT_OFFER if mixed or not offered else offered[0]
-    depth = max(chosen.depth, 1) if chosen.durability == "transient_local" else max(chosen.depth, PLAYBACK_DEPTH)
-    return replace(chosen, history="keep_last", depth=depth), mixed
+    latched_depth_known = chosen.durability == "transient_local" and chosen.depth > 0
+    depth = chosen.depth if latched_depth_known else max(chosen.depth, PLAYBACK_DEPTH)
+    known = {
+        policy: getattr(chosen, policy) if getattr(chosen, policy) != "unknown" else getattr(DEFAULT_OFFER, policy)
+        for policy in ("reliability", "durability", "liveliness")
+    }
+    return replace(chosen, history="keep_last", depth=depth, **known), mixed
 
 
 def load_qos_overrides(path: str) -> dict[str, Mapping[str, Any]]:
