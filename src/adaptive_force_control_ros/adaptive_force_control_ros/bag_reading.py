@@ -54,6 +54,9 @@ _SUMMARY_RECORDS = {
     Opcode.CHUNK_INDEX: ChunkIndex,
 }
 _LOOSE_RECORDS = {Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL}
+#: opcodes 0x80 and above are the MCAP spec's user records (skipped); the rest must be known
+_KNOWN_OPCODES = {opcode.value for opcode in Opcode}
+_USER_OPCODES = 0x80
 
 Warn = Callable[[str], None]
 
@@ -240,8 +243,13 @@ class McapFile:
             body = summary[position + _RECORD_HEAD.size : position + _RECORD_HEAD.size + length]
             position += _RECORD_HEAD.size + length
             kind = _SUMMARY_RECORDS.get(opcode)
-            if kind is not None:
+            if kind is None:
+                continue
+            try:
                 found[kind].append(kind.read(ReadDataStream(BytesIO(body))))
+            except (McapError, struct.error, UnicodeDecodeError) as error:
+                self._warn(f"{self.path}: the summary does not parse ({error}); reading the file from its start")
+                return False
         if not found[Statistics] or not found[ChunkIndex]:
             return False
         for schema in found[Schema]:
@@ -281,7 +289,7 @@ class McapFile:
                 break
             opcode, length = _RECORD_HEAD.unpack(head)
             record_end = position + _RECORD_HEAD.size + length
-            if opcode not in Opcode._value2member_map_ and opcode < 0x80:
+            if opcode not in _KNOWN_OPCODES and opcode < _USER_OPCODES:
                 self.cut = f"has an unreadable record (opcode {opcode:#04x}) at byte {position}; reading stops there"
                 break
             if record_end > self.size:
