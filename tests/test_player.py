@@ -6,6 +6,7 @@ subscribes (or answers, or records) with rclpy in the same domain.
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import subprocess
@@ -13,14 +14,26 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import yaml
+from adaptive_force_control_ros.bag_reading import BagError, BagMessage, open_bag
 from adaptive_force_control_ros.mcap_checkpoint_writer import CheckpointingMcapWriter
 from adaptive_force_control_ros.message_definitions import full_message_definition
+from adaptive_force_control_ros.playback_timing import ClockTick, PlaybackClock, with_clock_ticks
+from adaptive_force_control_ros.recorded_qos import (
+    DEFAULT_OFFER,
+    INFINITE_NS,
+    PLAYBACK_DEPTH,
+    QosError,
+    parse_offered_qos_profiles,
+    playback_qos,
+)
 from adaptive_force_control_ros.recorder_node import offered_qos_profiles_yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
@@ -171,6 +184,94 @@ def summary_line(log: Path) -> str:
     lines = [line for line in log.read_text().splitlines() if "] [player]: played " in line]
     assert lines, f"no summary in {log}:\n{log.read_text()}"
     return lines[-1]
+
+
+# the ROS-free parts -----------------------------------------------------------------------
+
+
+def test_offered_qos_profiles_are_read_in_every_form_and_adapted_as_rosbag2_plays() -> None:
+    """Our recorder's YAML text, rosbags' version-9 list and version-8 text (enum numbers) read alike;
+    agreeing publishers are replayed with their profile, disagreeing ones with the default offer."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    from rosbags.rosbag2.metadata import dump_qos_v8, dump_qos_v9
+
+    infinite = QosTime(9223372036, 854775807)
+    latched = Qos(
+        QosHistory.KEEP_LAST, 5, QosReliability.BEST_EFFORT, QosDurability.TRANSIENT_LOCAL,
+        infinite, QosTime(0, 0), QosLiveliness.AUTOMATIC, QosTime(0x7FFFFFFF, 0xFFFFFFFF), False,
+    )  # fmt: skip
+    forms = [dump_qos_v8([latched]), dump_qos_v9([latched]), yaml.safe_dump(dump_qos_v9([latched]))]
+    parsed = [parse_offered_qos_profiles(form, "test") for form in forms]
+    assert parsed[0] == parsed[1] == parsed[2]
+    (profile,) = parsed[0]
+    assert (profile.reliability, profile.durability, profile.depth) == ("best_effort", "transient_local", 5)
+    assert profile.deadline_ns == profile.liveliness_lease_duration_ns == INFINITE_NS  # Foxy's infinity too
+    assert parse_offered_qos_profiles("", "test") == parse_offered_qos_profiles("[]", "test") == []
+    recorded = parse_offered_qos_profiles(offered_qos_profiles_yaml([LATCHED, LATCHED]), "test")
+    offer, mixed = playback_qos(recorded)
+    assert not mixed
+    assert (offer.reliability, offer.durability, offer.history) == ("reliable", "transient_local", "keep_last")
+    assert playback_qos([replace(offer, depth=0)])[0].depth == PLAYBACK_DEPTH  # depth unknown (Fast DDS)
+    offer, mixed = playback_qos([*recorded, profile])
+    assert mixed and (offer.reliability, offer.durability) == ("reliable", "volatile")
+    assert playback_qos([])[0] == replace(DEFAULT_OFFER, depth=PLAYBACK_DEPTH)
+    with pytest.raises(QosError, match="test, profile 1: reliability must be one of"):
+        parse_offered_qos_profiles([{"reliability": "sometimes"}], "test")
+
+
+def test_playback_clock_paces_pauses_and_ticks() -> None:
+    clock = PlaybackClock(rate=2.0)
+    assert clock.due(T0) == math.inf  # not started
+    clock.start(T0, now=100.0)
+    assert clock.due(T0 + 1_000_000_000) == pytest.approx(100.5)
+    assert clock.pause(100.2) and not clock.pause(100.3) and clock.due(T0) == math.inf
+    assert clock.resume(101.2) and not clock.resume(101.3)
+    assert clock.due(T0 + 1_000_000_000) == pytest.approx(101.5) and clock.paused_seconds == pytest.approx(1.0)
+    assert PlaybackClock(rate=math.inf).due(0) == math.inf
+    fast = PlaybackClock(rate=math.inf)
+    fast.start(T0, 0.0)
+    assert fast.due(T0 + 10**12) == -math.inf
+    messages = [BagMessage("/a", time_ns, time_ns, b"") for time_ns in (0, 0, 5 * MS, 40 * MS)]
+    events = list(with_clock_ticks(messages, 10 * MS))
+    ticks = [event.time_ns for event in events if isinstance(event, ClockTick)]
+    assert ticks == [0, 5 * MS, 15 * MS, 25 * MS, 35 * MS, 40 * MS]
+    assert [event for event in events if isinstance(event, BagMessage)] == messages
+    assert isinstance(events[events.index(messages[3]) - 1], ClockTick)
+
+
+def test_a_rosbag2_directory_of_several_files_is_merged_in_log_time_order(tmp_path: Path) -> None:
+    """Two split files listed in metadata.yaml (QoS there as rosbags writes it), an unlisted one left out."""
+    bag = tmp_path / "split"
+    bag.mkdir()
+    messages = [("/a", T0 + index * MS, String(data=str(index))) for index in range(10)]
+    write_bag(bag / "split_0.mcap", {"/a": (String, RELIABLE)}, messages[0::2])
+    write_bag(bag / "split_1.mcap", {"/a": (String, RELIABLE)}, messages[1::2])
+    write_bag(bag / "stray.mcap", {"/a": (String, RELIABLE)}, messages[:1])
+    latched = yaml.safe_load(offered_qos_profiles_yaml([LATCHED]))
+    metadata = {
+        "rosbag2_bagfile_information": {
+            "version": 9,
+            "storage_identifier": "mcap",
+            "relative_file_paths": ["split_0.mcap", "split_1.mcap"],
+            "topics_with_message_count": [
+                {"message_count": 10, "topic_metadata": {"name": "/a", "type": "std_msgs/msg/String",
+                                                         "offered_qos_profiles": latched}},
+            ],
+        }
+    }  # fmt: skip
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(metadata))
+    warnings: list[str] = []
+    opened = open_bag(bag, on_warning=warnings.append)
+    assert [message.data for message in opened.messages()] == [serialize_message(msg) for _, _, msg in messages]
+    assert opened.topics["/a"].message_count == 10
+    assert opened.topics["/a"].offered_qos[0].durability == "transient_local"
+    assert warnings == [f"{bag}: not playing stray.mcap: metadata.yaml does not list them"]
+    first, last = opened.window(0.002, 0.004)
+    window = [message.log_time_ns - T0 for message in opened.messages(["/a"], first, last)]
+    assert window == [index * MS for index in range(2, 7)]
+    assert opened.count_messages(["/a"], first, last) == 5
+    with pytest.raises(BagError, match="has no topic /b"):
+        list(opened.messages(["/b"]))
 
 
 # record -> play -> record -----------------------------------------------------------------
