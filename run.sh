@@ -8,6 +8,7 @@
 #   ./run.sh --paper --out DIR                                 all Section 4 scenarios + report.md
 #   ./run.sh --sensitivity                                     the paper's open modelling choices
 #   ./run.sh --replay BAG [player options]                     play a bag into the graph (--replay --help)
+#   ./run.sh --replay-controller BAG [--set NAME=VALUE ...]    a bag's inputs into a fresh controller
 #   ./run.sh --help
 set -euo pipefail
 caller_dir="$PWD"
@@ -20,10 +21,10 @@ for arg in "$@"; do
 done
 source scripts/venv.sh
 ensure_venv
-if [ "${1:-}" = --replay ]; then
-  shift
-  AFC_CALLER_DIR="$caller_dir" exec scripts/replay.sh "$@"
-fi
+case "${1:-}" in
+  --replay) shift; AFC_CALLER_DIR="$caller_dir" exec scripts/replay.sh "$@" ;;
+  --replay-controller) shift; AFC_CALLER_DIR="$caller_dir" AFC_ROOT="$PWD" exec scripts/replay_controller.sh "$@" ;;
+esac
 if $in_process; then
   PYTHONPATH="$PWD/src/adaptive_force_control${PYTHONPATH:+:$PYTHONPATH}" \
     exec "$VENV/bin/python" -m adaptive_force_control.cli "$@"

@@ -10,6 +10,7 @@ usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [-
                 [--out DIR] [--no-figures] [--startup-timeout S]
        ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
        ./run.sh --replay BAG [player options]   play a bag into the graph (./run.sh --replay --help)
+       ./run.sh --replay-controller BAG ...     a bag's inputs into a fresh controller, new bag, commands compared
 
 Runs the scenario through the ROS 2 graph: recorder, adaptive_controller, trajectory and
 plant_sim nodes of adaptive_force_control_ros, started with `ros2 run` (or, without a ros2

@@ -179,3 +179,52 @@ def test_rerun_errors_are_clear(recorded: Path, tmp_path: Path) -> None:
         result = analyze_bag("--rerun", *args, "--out", str(tmp_path / "err"))
         assert result.returncode == 2, (args, result.stdout, result.stderr)
         assert expected in result.stderr and "Traceback" not in result.stderr, (args, result.stderr)
+
+
+def run_sh(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        ["./run.sh", *args], cwd=ROOT, env=isolated_env(), capture_output=True, text=True, timeout=240
+    )
+
+
+def commands(bag: Path) -> list[bytes]:
+    with bag.open("rb") as stream:
+        return [
+            message.data
+            for _, _, message in make_reader(stream).iter_messages(
+                topics=["/effort_controller/commands"], log_time_order=True
+            )
+        ]
+
+
+def test_live_replay_into_a_fresh_controller_node_gives_the_recorded_commands(recorded: Path, tmp_path: Path) -> None:
+    """./run.sh --replay-controller: the bag's inputs played in lockstep into a new controller node started
+    with the recorded parameters; its new bag holds the recorded commands, byte for byte."""
+    result = run_sh("--replay-controller", str(recorded), "--out", str(tmp_path / "same"), "--no-figures")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "controller parameters from the bag" in result.stdout
+    assert f"lockstep: {SAMPLES} triggers, {SAMPLES} answered, 0 unanswered" in result.stdout
+    summary = json.loads((tmp_path / "same" / "replay.json").read_text())
+    assert summary["samples_compared"] == SAMPLES and summary["recorded_only"] == summary["new_only"] == 0
+    assert summary["max_abs_torque_difference"] <= 1e-9
+    assert commands(tmp_path / "same" / "run.mcap") == commands(recorded)
+    own = json.loads((tmp_path / "same" / "metrics.json").read_text())
+    assert own["samples"] == SAMPLES
+    changed = run_sh(
+        "--replay-controller",
+        str(recorded),
+        "--out",
+        str(tmp_path / "changed"),
+        "--no-figures",
+        "--set",
+        "force_gain=[0.04]",
+    )
+    assert changed.returncode == 0, changed.stdout + changed.stderr
+    assert "changed: {'force_gain': [0.04]}" in changed.stdout
+    different = json.loads((tmp_path / "changed" / "replay.json").read_text())
+    assert different["samples_compared"] == SAMPLES
+    assert different["max_abs_torque_difference"] > 0.1
+    offline = rerun(recorded, tmp_path / "offline", "--set", "force_gain=[0.04]")
+    assert different["max_abs_torque_difference"] == pytest.approx(offline["max_abs_torque_difference"], abs=1e-9)
+    refused = run_sh("--replay-controller", str(recorded), "--out", str(tmp_path / "bad"), "--set", "force_gain=[-1.0]")
+    assert refused.returncode == 2 and "force_gain" in refused.stderr

@@ -705,41 +705,6 @@ def test_lockstep_waits_for_each_answer(tmp_path: Path) -> None:
     assert "no answer on /effort_controller/commands to the /joint_states message at bag time 0.200 s" in text
 
 
-def test_replaying_a_run_into_the_controller_in_lockstep_reproduces_its_commands(tmp_path: Path) -> None:
-    """A lockstep run of ./run.sh, its simulator's states, wrenches and references replayed into a fresh
-    controller with --answer-topic: every command equals the recorded one byte for byte."""
-    run = subprocess.run(
-        ["./run.sh", "--duration", "0.5", "--no-figures", "--out", str(tmp_path / "run")],
-        cwd=ROOT,
-        env=isolated_env(),
-        capture_output=True,
-        text=True,
-        timeout=240,
-    )
-    assert run.returncode == 0, run.stdout + run.stderr
-    bag = tmp_path / "run" / "run.mcap"
-    recorded = [data for _, data in bag_messages(bag)["/effort_controller/commands"]]
-    assert len(recorded) == 101
-    env = isolated_env()
-    log = tmp_path / "player.log"
-    controller_args = ["--ros-args", "--params-file", str(ROOT / "config" / "scenarios" / "baseline.yaml")]
-    controller_args += ["-p", "use_sim_time:=true", "-p", "required_command_subscribers:=2"]
-    controller_args += ["-p", "required_monitor_subscribers:=0"]
-    with (
-        listening(env, {"/effort_controller/commands": Float64MultiArray}) as listener,
-        running(
-            "adaptive_force_control_ros.controller_node", controller_args, env, tmp_path / "controller.log"
-        ) as controller,
-    ):
-        args = [str(bag), "--topics", "/joint_states", "/ft_sensor/wrench", "/reference"]
-        args += ["--answer-topic", "/effort_controller/commands", "--wait-for-subscribers", "1"]
-        assert wait_for_exit(listener, start_module(PLAYER, args, env, log)) == 0, log.read_text()
-        assert stop(controller) == [0]
-        replayed = listener.received["/effort_controller/commands"]
-    assert "lockstep: 101 triggers, 101 answered, 0 unanswered" in summary_line(log)
-    assert replayed == recorded
-
-
 # bad inputs ---------------------------------------------------------------------------------
 
 
