@@ -9,13 +9,14 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap.writer import Writer
-from ros_processes import ROOT, isolated_env
+from ros_processes import ROOT, isolated_env, start_module, stop
 from rosbags.typesys import Stores, get_typestore
 
 from adaptive_force_control.results_io import read_series_csv
@@ -228,3 +229,59 @@ def test_live_replay_into_a_fresh_controller_node_gives_the_recorded_commands(re
     assert different["max_abs_torque_difference"] == pytest.approx(offline["max_abs_torque_difference"], abs=1e-9)
     refused = run_sh("--replay-controller", str(recorded), "--out", str(tmp_path / "bad"), "--set", "force_gain=[-1.0]")
     assert refused.returncode == 2 and "force_gain" in refused.stderr
+
+
+def test_a_run_played_into_a_second_recorder_gives_the_same_bag_and_the_same_metrics(
+    recorded: Path, tmp_path: Path
+) -> None:
+    """Record -> play -> record on a real run: every played topic holds the same messages (bytes, order,
+    stamps inside them), and the analysis of both bags gives the same metrics."""
+    env = isolated_env()
+    with recorded.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    counts = summary.statistics.channel_message_counts
+    played = sorted(
+        channel.topic
+        for channel in summary.channels.values()
+        if channel.topic not in ("/clock", "/rosout", "/parameter_events") and counts.get(channel.id, 0) > 0
+    )
+    second = tmp_path / "second.mcap"
+    recorder = start_module(
+        "adaptive_force_control_ros.recorder_node",
+        ["--ros-args", "-p", f"output:={second}", "-p", "use_sim_time:=true"],
+        env,
+        tmp_path / "recorder.log",
+    )
+    try:
+        player = start_module(
+            "adaptive_force_control_ros.player_node",
+            [str(recorded), "--rate", "5", "--wait-for-subscribers", "1", "--topics", *played],
+            env,
+            tmp_path / "player.log",
+        )
+        assert player.wait(timeout=120) == 0, (tmp_path / "player.log").read_text()
+        time.sleep(1.0)  # the recorder's last chunk
+    finally:
+        assert stop(recorder) == [0]
+
+    def messages(bag: Path) -> dict[str, list[bytes]]:
+        by_topic: dict[str, list[bytes]] = {topic: [] for topic in played}
+        with bag.open("rb") as stream:
+            for _, channel, message in make_reader(stream).iter_messages(topics=played, log_time_order=True):
+                by_topic[channel.topic].append(message.data)
+        return by_topic
+
+    first_messages, second_messages = messages(recorded), messages(second)
+    for topic in played:
+        assert second_messages[topic] == first_messages[topic], topic
+    assert len(first_messages["/joint_states"]) == SAMPLES
+    metrics = []
+    # the true values from one place: the second bag holds the player's parameters, not the run's
+    scenario = str(ROOT / "config" / "scenarios" / "baseline.yaml")
+    for bag, out in ((recorded, tmp_path / "first"), (second, tmp_path / "second")):
+        result = analyze_bag(str(bag), "--out", str(out), "--no-figures", "--scenario", scenario)
+        assert result.returncode == 0, result.stdout + result.stderr
+        values = json.loads((out / "metrics.json").read_text())
+        metrics.append({key: value for key, value in values.items() if key not in ("bag", "topic_message_counts")})
+    assert metrics[0] == metrics[1]
+    assert metrics[0]["samples"] == SAMPLES
