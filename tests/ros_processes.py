@@ -48,3 +48,10 @@ def stop(*processes: subprocess.Popen, timeout: float = 15.0) -> list[int]:
             process.kill()
             codes.append(process.wait())
     return codes
+
+
+def run_sh(args: list[str], timeout: float = 240, **env: str) -> subprocess.CompletedProcess:
+    """./run.sh ARGS on an isolated domain, output captured."""
+    return subprocess.run(
+        ["./run.sh", *args], cwd=ROOT, env=isolated_env(**env), capture_output=True, text=True, timeout=timeout
+    )

@@ -12,16 +12,14 @@ import csv
 import json
 import subprocess
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from adaptive_force_control_ros.bag_analysis import main
 from adaptive_force_control_ros.bag_comparison import default_labels
 from adaptive_force_control_ros.bag_parameters import PARAMETERS_RECORD, parameters_metadata
-from mcap.reader import make_reader
-from mcap.writer import Writer
-from ros_processes import ROOT, isolated_env
+from bag_files import copy_bag
+from ros_processes import ROOT, isolated_env, run_sh
 
 from adaptive_force_control.scenario import load_scenario
 
@@ -49,55 +47,19 @@ ROBOT_TOPICS = {
 MEASURED = ("samples", "sample_interval", "simulated_time", "rms_e_p", "max_e_p", "rms_e_f", "max_e_f")
 
 
-def run_sh(out: Path, *args: str) -> Path:
-    result = subprocess.run(
-        ["./run.sh", *args, "--duration", DURATION, "--out", str(out), "--no-figures"],
-        cwd=ROOT,
-        env=isolated_env(),
-        capture_output=True,
-        text=True,
-        timeout=240,
-    )
+def make_bag(out: Path, *args: str) -> Path:
+    result = run_sh([*args, "--duration", DURATION, "--out", str(out), "--no-figures"])
     assert result.returncode == 0, result.stdout + result.stderr
     return out / "run.mcap"
-
-
-def copy_bag(
-    source: Path, target: Path, keep: Callable[[str], bool], metadata: dict[str, dict[str, str]] | None = None
-) -> Path:
-    """A new MCAP file with the messages of the kept topics (schemas, channels, times as recorded), no
-    Metadata but ``metadata`` ({record name: key-value strings})."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with source.open("rb") as inp, target.open("wb") as out:
-        writer = Writer(out)
-        writer.start(profile="ros2", library="test_bag_comparison copy")
-        schemas: dict[int, int] = {}
-        channels: dict[int, int] = {}
-        for schema, channel, message in make_reader(inp).iter_messages(log_time_order=False):
-            if not keep(channel.topic):
-                continue
-            if schema.id not in schemas:
-                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
-            if channel.id not in channels:
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id], channel.metadata
-                )
-            writer.add_message(
-                channels[channel.id], message.log_time, message.data, message.publish_time, message.sequence
-            )
-        for name, data in (metadata or {}).items():
-            writer.add_metadata(name, data)
-        writer.finish()
-    return target
 
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("bags")
     made = {
-        "kf_0p02": run_sh(root / "kf_0p02", "--scenario", str(SCENARIOS / "baseline.yaml")),
-        "kf_0p04": run_sh(root / "kf_0p04", "--scenario", str(SCENARIOS / "kf_0p04.yaml")),
-        "rehearsal": run_sh(root / "rehearsal", "--free-running"),
+        "kf_0p02": make_bag(root / "kf_0p02", "--scenario", str(SCENARIOS / "baseline.yaml")),
+        "kf_0p04": make_bag(root / "kf_0p04", "--scenario", str(SCENARIOS / "kf_0p04.yaml")),
+        "rehearsal": make_bag(root / "rehearsal", "--free-running"),
     }
     made["robot"] = copy_bag(made["rehearsal"], root / "robot" / "run.mcap", lambda topic: topic in ROBOT_TOPICS)
     return made
@@ -224,8 +186,8 @@ def test_simulation_and_robot_of_other_lengths_and_sample_times_compare(bags, tm
 def test_true_values_come_from_the_bags_plant_parameters_unless_a_scenario_is_given(bags, tmp_path):
     plant = load_scenario(SCENARIOS / "baseline.yaml").plant
     recorded = {"parameters": [0.4, 0.3, 3.5], "friction": [0.25], "substeps": 1}
-    record = {PARAMETERS_RECORD: parameters_metadata("/plant_sim", recorded)}
-    bag = copy_bag(bags["kf_0p02"], tmp_path / "described" / "run.mcap", lambda topic: True, record)
+    record = [(PARAMETERS_RECORD, parameters_metadata("/plant_sim", recorded))]
+    bag = copy_bag(bags["kf_0p02"], tmp_path / "described" / "run.mcap", metadata=record)
 
     assert main([str(bag), "--out", str(tmp_path / "from_bag"), "--no-figures"]) == 0
     from_bag = read_json(tmp_path / "from_bag" / "metrics.json")

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_files import copy_bag
 from mcap.reader import make_reader
-from mcap.writer import Writer
-from ros_processes import ROOT, isolated_env, start_module, stop
+from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.typesys import Stores, get_typestore
 
 from adaptive_force_control.results_io import read_series_csv
@@ -40,14 +40,7 @@ def analyze_bag(*args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("recorded")
-    result = subprocess.run(
-        ["./run.sh", "--duration", str(DURATION), "--out", str(out), "--no-figures"],
-        cwd=ROOT,
-        env=isolated_env(),
-        capture_output=True,
-        text=True,
-        timeout=240,
-    )
+    result = run_sh(["--duration", str(DURATION), "--out", str(out), "--no-figures"])
     assert result.returncode == 0, result.stdout + result.stderr
     return out / "run.mcap"
 
@@ -57,37 +50,6 @@ def rerun(bag: Path, out: Path, *options: str) -> dict:
     assert result.returncode == 0, result.stdout + result.stderr
     assert "OPEN LOOP" in result.stdout
     return json.loads((out / "rerun.json").read_text())
-
-
-def copy_bag(source: Path, target: Path, metadata: bool = True, extra: list[tuple[str, int, bytes]] = ()) -> None:
-    """A copy of ``source`` (optionally without its Metadata records) with ``extra`` (topic, log_time, cdr) added."""
-    with source.open("rb") as stream:
-        reader = make_reader(stream)
-        summary = reader.get_summary()
-        messages = [(channel.topic, message) for _, channel, message in reader.iter_messages(log_time_order=True)]
-        records = list(reader.iter_metadata()) if metadata else []
-    with target.open("wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="ros2", library="test copy")
-        schema_ids = {
-            schema.id: writer.register_schema(schema.name, schema.encoding, schema.data)
-            for schema in summary.schemas.values()
-        }
-        channel_ids = {
-            channel.topic: writer.register_channel(
-                channel.topic, channel.message_encoding, schema_ids[channel.schema_id], channel.metadata
-            )
-            for channel in summary.channels.values()
-        }
-        for record in records:
-            writer.add_metadata(record.name, record.metadata)
-        extra_messages = sorted(extra, key=lambda item: item[1])
-        for topic, message in messages:
-            while extra_messages and extra_messages[0][1] <= message.log_time:
-                extra_topic, log_time, data = extra_messages.pop(0)
-                writer.add_message(channel_ids[extra_topic], log_time, data, log_time)
-            writer.add_message(channel_ids[topic], message.log_time, message.data, message.publish_time)
-        writer.finish()
 
 
 def parameter_event(node: str, name: str, values: list[float]) -> bytes:
@@ -152,7 +114,7 @@ def test_recorded_runtime_change_is_applied_at_its_time_unless_set(recorded: Pat
     change_at = start + 1_000_000_000
     changed = tmp_path / "changed.mcap"
     event = parameter_event("/adaptive_controller", "force_gain", [0.04])
-    copy_bag(recorded, changed, extra=[("/parameter_events", change_at, event)])
+    copy_bag(recorded, changed, keep_metadata=True, extra=[("/parameter_events", change_at, event)])
     summary = rerun(changed, tmp_path / "follows")
     assert [entry["changes"] for entry in summary["recorded_runtime_changes_applied"]] == [{"force_gain": [0.04]}]
     series = read_series_csv(tmp_path / "follows" / "rerun.csv")
@@ -168,7 +130,7 @@ def test_recorded_runtime_change_is_applied_at_its_time_unless_set(recorded: Pat
 
 def test_rerun_errors_are_clear(recorded: Path, tmp_path: Path) -> None:
     bare = tmp_path / "bare.mcap"
-    copy_bag(recorded, bare, metadata=False)
+    copy_bag(recorded, bare)
     cases = [
         ((str(bare),), "no recorded parameters of /adaptive_controller"),
         ((str(recorded), "--set", "no_such_gain=1"), "not a parameter of the controller"),
@@ -180,12 +142,6 @@ def test_rerun_errors_are_clear(recorded: Path, tmp_path: Path) -> None:
         result = analyze_bag("--rerun", *args, "--out", str(tmp_path / "err"))
         assert result.returncode == 2, (args, result.stdout, result.stderr)
         assert expected in result.stderr and "Traceback" not in result.stderr, (args, result.stderr)
-
-
-def run_sh(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        ["./run.sh", *args], cwd=ROOT, env=isolated_env(), capture_output=True, text=True, timeout=240
-    )
 
 
 def commands(bag: Path) -> list[bytes]:
@@ -201,7 +157,7 @@ def commands(bag: Path) -> list[bytes]:
 def test_live_replay_into_a_fresh_controller_node_gives_the_recorded_commands(recorded: Path, tmp_path: Path) -> None:
     """./run.sh --replay-controller: the bag's inputs played in lockstep into a new controller node started
     with the recorded parameters; its new bag holds the recorded commands, byte for byte."""
-    result = run_sh("--replay-controller", str(recorded), "--out", str(tmp_path / "same"), "--no-figures")
+    result = run_sh(["--replay-controller", str(recorded), "--out", str(tmp_path / "same"), "--no-figures"])
     assert result.returncode == 0, result.stdout + result.stderr
     assert "controller parameters from the bag" in result.stdout
     assert f"lockstep: {SAMPLES} triggers, {SAMPLES} answered, 0 unanswered" in result.stdout
@@ -212,13 +168,15 @@ def test_live_replay_into_a_fresh_controller_node_gives_the_recorded_commands(re
     own = json.loads((tmp_path / "same" / "metrics.json").read_text())
     assert own["samples"] == SAMPLES
     changed = run_sh(
-        "--replay-controller",
-        str(recorded),
-        "--out",
-        str(tmp_path / "changed"),
-        "--no-figures",
-        "--set",
-        "force_gain=[0.04]",
+        [
+            "--replay-controller",
+            str(recorded),
+            "--out",
+            str(tmp_path / "changed"),
+            "--no-figures",
+            "--set",
+            "force_gain=[0.04]",
+        ]
     )
     assert changed.returncode == 0, changed.stdout + changed.stderr
     assert "changed: {'force_gain': [0.04]}" in changed.stdout
@@ -227,7 +185,9 @@ def test_live_replay_into_a_fresh_controller_node_gives_the_recorded_commands(re
     assert different["max_abs_torque_difference"] > 0.1
     offline = rerun(recorded, tmp_path / "offline", "--set", "force_gain=[0.04]")
     assert different["max_abs_torque_difference"] == pytest.approx(offline["max_abs_torque_difference"], abs=1e-9)
-    refused = run_sh("--replay-controller", str(recorded), "--out", str(tmp_path / "bad"), "--set", "force_gain=[-1.0]")
+    refused = run_sh(
+        ["--replay-controller", str(recorded), "--out", str(tmp_path / "bad"), "--set", "force_gain=[-1.0]"]
+    )
     assert refused.returncode == 2 and "force_gain" in refused.stderr
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from ros_processes import ROOT, isolated_env, start_module, stop
+from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.highlevel import AnyReader
 
 from adaptive_force_control.experiment import run
@@ -42,12 +42,6 @@ LOOP_TOPICS = {
     "/adaptive_controller/estimates": SAMPLES,
     "/adaptive_controller/signals": SAMPLES,
 }
-
-
-def run_sh(args, timeout=240, **env):
-    return subprocess.run(
-        ["./run.sh", *args], cwd=ROOT, env=isolated_env(**env), capture_output=True, text=True, timeout=timeout
-    )
 
 
 @pytest.fixture(scope="module")

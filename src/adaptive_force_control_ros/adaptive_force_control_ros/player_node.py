@@ -401,6 +401,7 @@ class PlayerNode(StoppableNode):
         self._last_event_ns = self._last_trigger_ns = self._first_ns
         self._lateness = LatenessStats()
         self._progress_mark = (0.0, 0.0)
+        self._next_progress = 0.0
         # lockstep
         self._answer_subscription: Subscription | None = None
         self._answer_deadline: float | None = None
@@ -655,7 +656,12 @@ class PlayerNode(StoppableNode):
         return (self._span_done_ns + self._last_event_ns - self._first_ns) * 1e-9
 
     def _log_progress(self) -> None:
+        """Once a second: where the playback is. (Gated on the clock: rclpy's EventsExecutor fires this
+        timer in bursts once the playback timer's period is changed often.)"""
         now = time.monotonic()
+        if now < self._next_progress:
+            return
+        self._next_progress = now + PROGRESS_PERIOD * 0.9
         if self._state is State.WAITING:
             self.get_logger().info(f"waiting for {'; '.join(self._missing()) or 'nothing'}")
             return
