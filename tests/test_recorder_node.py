@@ -206,15 +206,6 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, domain_id: int) ->
     assert lost_seconds < 1.0
 
 
-@pytest.mark.parametrize(
-    ("output_name", "existing", "complaint"),
-    [
-        ("missing_folder/run.mcap", False, "does not exist"),
-        (None, False, "required"),
-        ("taken.mcap", True, "overwrite:=true"),
-    ],
-    ids=["missing-folder", "no-output", "existing-file"],
-)
 def parameters_so_far(path: Path) -> dict[str, dict[str, Any]]:
     """The parameter records in the file as it is now (empty while a read races the tail rewrite)."""
     try:
@@ -256,6 +247,15 @@ def test_records_the_parameters_of_every_node_it_discovers(tmp_path: Path, domai
     assert read_parameter_file(params_file) == {"/recorder_test_publisher": mine}
 
 
+@pytest.mark.parametrize(
+    ("output_name", "existing", "complaint"),
+    [
+        ("missing_folder/run.mcap", False, "does not exist"),
+        (None, False, "required"),
+        ("taken.mcap", True, "overwrite:=true"),
+    ],
+    ids=["missing-folder", "no-output", "existing-file"],
+)
 def test_bad_output_exits_with_clear_error(
     tmp_path: Path, domain_id: int, output_name: str | None, existing: bool, complaint: str
 ) -> None:
