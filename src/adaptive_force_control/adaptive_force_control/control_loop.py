@@ -72,6 +72,7 @@ class LoopAnswer:
     """A torque to command, and for a computed sample what it was computed from."""
 
     torque: np.ndarray
+    now_ns: int
     stamp_ns: int | None = None  # the state's stamp (None: a safe answer to an unpaired state)
     step: SupervisedStep | None = None
     contact_force: np.ndarray | None = None
@@ -272,22 +273,26 @@ class ControlLoop:
         return self.supervised.safe_torque(q)
 
     # ------------------------------------------------------------------ the law
-    def compute(self, now_ns: int) -> LoopAnswer | None:
+    def compute(self, clock: Callable[[], int]) -> LoopAnswer | None:
         """The law for the newest joint state once the timing rule has paired its inputs; in a safe
-        state for a stale input, a state that cannot be paired is answered with the safe torque."""
+        state for a stale input, a state that cannot be paired is answered with the safe torque.
+        ``clock()`` (the node's time, ns) is read only when needed: most inputs complete no sample."""
         sample = self.pairing.next_sample()
         if sample is None:
-            stale = not self.supervisor.controlling and self.stale_inputs(now_ns)
-            if stale and self.pairing.take_pending() is not None:
-                return LoopAnswer(self.safe_torque())
+            if self.supervisor.controlling:
+                return None
+            now_ns = clock()
+            if self.stale_inputs(now_ns) and self.pairing.take_pending() is not None:
+                return LoopAnswer(self.safe_torque(), now_ns)
             return None
+        now_ns = clock()
         q, qd, received = sample.state
         frame, reading = sample.wrench
         force = self.contact_force(frame, reading, q)
         step = self.supervised.step(
             Measurement(q, qd, force), sample.reference, sample.interval, self.stale_inputs(now_ns)
         )
-        return LoopAnswer(step.command.torque, sample.stamp_ns, step, force, received)
+        return LoopAnswer(step.command.torque, now_ns, sample.stamp_ns, step, force, received)
 
     def signals(self, answer: LoopAnswer) -> list[float]:
         """The ~/signals vector of a computed sample that produced an output."""

@@ -138,7 +138,7 @@ def rerun(
         accept(loop, topic, msg, now)
         if topic == JOINT_STATES_TOPIC and next_watch is None:
             next_watch = now + WATCHDOG_PERIOD_NS
-        answer = loop.compute(now)
+        answer = loop.compute(partial(int, now))
         if answer is None:
             continue
         result.commands += 1

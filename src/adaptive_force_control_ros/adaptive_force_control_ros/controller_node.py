@@ -189,10 +189,10 @@ class ControllerNode(StoppableNode):
         if self.exit_request is not None or not self.subscribers_ready():
             return
         self.take_waiting()
-        now = self.now_ns()
-        answer = self.loop.compute(now)
+        answer = self.loop.compute(self.now_ns)
         if answer is None:
             return
+        now = answer.now_ns
         self.command_pub.publish(interface.command_message(answer.torque))
         if answer.step is None:
             return  # the safe torque for a state that could not be paired
