@@ -164,12 +164,8 @@ class LoopProbe(ReportingProbe):
 
 
 # ----------------------------------------------------------------------------- hostile messages
-def hostile_states(newest_ns: int, q: np.ndarray, computed_ns: int) -> list[tuple[str, JointState]]:
-    """One joint state of every bad kind, each with the kind the controller must count it under.
-
-    The jump is stamped 1 ms after the controller's newest computed sample (``computed_ns``), not
-    after /clock: when the loop lags, a state 3 rad away but stamped far after the last accepted
-    one is a motion the robot could have made, not a jump."""
+def hostile_states(newest_ns: int, q: np.ndarray) -> list[tuple[str, JointState]]:
+    """One joint state of every bad kind, each with the kind the controller must count it under."""
     names = ["joint1", "joint2"]
 
     def state(ns, name, position, velocity):
@@ -190,7 +186,7 @@ def hostile_states(newest_ns: int, q: np.ndarray, computed_ns: int) -> list[tupl
         ("size", state(ahead, names, good_q, [0.0])),
         ("stamp_ahead", state(newest_ns + 1_000_000 * 1_000_000_000, names, good_q, good_v)),
         ("stamp_behind", state(max(newest_ns - 5_000_000_000, 0), names, good_q, good_v)),
-        ("jump", state(computed_ns + 1_000_000, names, [good_q[0] + 3.0, good_q[1]], good_v)),
+        ("jump", state(ahead, names, [good_q[0] + 3.0, good_q[1]], good_v)),
     ]
 
 
@@ -269,7 +265,6 @@ class Fuzzer(ReportingProbe):
         self.total = 0
         self.round = 0
         self.clock_ns = 0
-        self.computed_ns = 0  # the stamp of the controller's newest computed sample, from ~/signals
         self.torques: list[np.ndarray] = []  # the controller's commanded torque, from ~/signals
         self.controlling: list[float] = []
         self.estimates_finite = True
@@ -282,7 +277,6 @@ class Fuzzer(ReportingProbe):
         self.clock_ns = max(self.clock_ns, msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
 
     def on_signals(self, msg: JointState) -> None:
-        self.computed_ns = max(self.computed_ns, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
         values = dict(zip(msg.name, msg.position, strict=True))
         self.torques.append(np.array([values["torque.joint1"], values["torque.joint2"]]))
         self.controlling.append(values["controlling"])
@@ -293,7 +287,7 @@ class Fuzzer(ReportingProbe):
     def send_some(self, count: int) -> None:
         """``count`` hostile messages, cycling through every kind of every input."""
         batches = [
-            ("state", hostile_states(self.clock_ns, PLAUSIBLE_Q, self.computed_ns)),
+            ("state", hostile_states(self.clock_ns, PLAUSIBLE_Q)),
             ("wrench", hostile_wrenches(self.clock_ns)),
             ("reference", hostile_references(self.clock_ns)),
             ("command", hostile_commands()),
