@@ -87,7 +87,19 @@ PYCODE
 rm -f "$out/run.mcap"
 build_workspace "$out/logs/colcon.log"
 
-trap 'echo "interrupted: stopping the nodes ..." >&2; stop_nodes "${order[@]}"; exit 130' INT TERM
+declare -A pids=()
+start_node() {
+  local node="$1"
+  shift
+  (ros2_run adaptive_force_control_ros "$@") > "$out/logs/$node.log" 2>&1 &
+  pids[$node]=$!
+}
+stop_all() {
+  local node
+  for node in "${!pids[@]}"; do kill -INT "${pids[$node]}" 2>/dev/null || true; done
+  for node in "${!pids[@]}"; do wait "${pids[$node]}" 2>/dev/null || true; done
+}
+trap 'echo "interrupted: stopping the nodes ..." >&2; stop_all; exit 130' INT TERM
 
 start_node recorder recorder --ros-args -p "output:=$out/run.mcap" -p use_sim_time:=true
 start_node adaptive_controller adaptive_controller --ros-args --params-file "$out/controller.yaml" \
@@ -99,7 +111,7 @@ set +e
   --wait-for-subscribers 2 --wait-timeout "$startup_timeout") 2>&1 | tee "$out/logs/player.log"
 player_code=${PIPESTATUS[0]}
 set -e
-stop_nodes "${order[@]}"
+stop_all
 trap - INT TERM
 [ "$player_code" -eq 0 ] || { echo "error: the player exited with status $player_code (see $out/logs)" >&2; exit 1; }
 "$PY" -m adaptive_force_control_ros.command_comparison "$bag" "$out/run.mcap" --out "$out"

@@ -1,6 +1,5 @@
-# Sourced by run_stack.sh, replay.sh and replay_controller.sh (from the repository root): build the
-# colcon workspace, run this package's executables the way `ros2 run` does, and start and stop them
-# as background nodes.
+# Sourced by run_stack.sh and replay.sh (from the repository root): build the colcon workspace and
+# run this package's executables the way `ros2 run` does.
 
 # Build ros2_ws with colcon (output to the log file $1) and source its install/setup.bash.
 build_workspace() {
@@ -40,37 +39,4 @@ ros2_run() {
   done
   echo "error: package '$package' not found in the ament index (AMENT_PREFIX_PATH=${AMENT_PREFIX_PATH:-})" >&2
   exit 1
-}
-
-# Background nodes: start_node NAME EXECUTABLE ARGS runs one with its output in $out/logs/NAME.log
-# (pids[NAME], in start order in order[]); stop_nodes NAME... sends SIGINT, waits up to 10 s each,
-# then SIGKILLs what is left.
-declare -A pids=()
-order=()
-start_node() {
-  local node="$1"
-  shift
-  (ros2_run adaptive_force_control_ros "$@") > "$out/logs/$node.log" 2>&1 &
-  pids[$node]=$!
-  order+=("$node")
-}
-
-stop_nodes() {
-  local node pid waited
-  for node in "$@"; do
-    pid="${pids[$node]:-}"
-    [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && kill -INT "$pid" 2>/dev/null || true
-  done
-  for node in "$@"; do
-    pid="${pids[$node]:-}"
-    [ -n "$pid" ] || continue
-    waited=0
-    while kill -0 "$pid" 2>/dev/null && [ $waited -lt 100 ]; do sleep 0.1; waited=$((waited + 1)); done
-    if kill -0 "$pid" 2>/dev/null; then
-      echo "warning: $node did not stop within 10 s of SIGINT; killing it" >&2
-      kill -KILL "$pid" 2>/dev/null || true
-    fi
-    wait "$pid" 2>/dev/null || true
-    unset "pids[$node]"
-  done
 }

@@ -97,6 +97,36 @@ rm -f "$out/run.mcap"
 
 build_workspace "$out/logs/colcon.log"
 
+declare -A pids=()
+order=()
+start_node() {
+  local node="$1"
+  shift
+  (ros2_run adaptive_force_control_ros "$@") > "$out/logs/$node.log" 2>&1 &
+  pids[$node]=$!
+  order+=("$node")
+}
+
+stop_nodes() {
+  local node pid waited
+  for node in "$@"; do
+    pid="${pids[$node]:-}"
+    [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && kill -INT "$pid" 2>/dev/null || true
+  done
+  for node in "$@"; do
+    pid="${pids[$node]:-}"
+    [ -n "$pid" ] || continue
+    waited=0
+    while kill -0 "$pid" 2>/dev/null && [ $waited -lt 100 ]; do sleep 0.1; waited=$((waited + 1)); done
+    if kill -0 "$pid" 2>/dev/null; then
+      echo "warning: $node did not stop within 10 s of SIGINT; killing it" >&2
+      kill -KILL "$pid" 2>/dev/null || true
+    fi
+    wait "$pid" 2>/dev/null || true
+    unset "pids[$node]"
+  done
+}
+
 fail_node() {
   local node="$1" code="$2"
   echo "error: node $node exited with status $code; last lines of $out/logs/$node.log:" >&2

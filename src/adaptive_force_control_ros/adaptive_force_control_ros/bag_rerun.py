@@ -38,7 +38,7 @@ from adaptive_force_control.scenario import CONTROLLER_NODE, load_scenario
 
 from .bag_parameters import node_parameters
 from .command_comparison import Samples, commanded_samples, compare
-from .loop_inputs import accept_input
+from .reference_conversion import reference_from_message, stamp_ns
 from .topic_names import JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, REFERENCE_TOPIC, WRENCH_TOPIC
 
 TOPICS = InputTopics(JOINT_STATES_TOPIC, WRENCH_TOPIC, REFERENCE_TOPIC)
@@ -135,7 +135,7 @@ def rerun(
                 result.commands += 1
             next_watch = now + WATCHDOG_PERIOD_NS
         result.inputs += 1
-        accept_input(loop, topic, msg, now)
+        accept(loop, topic, msg, now)
         if topic == JOINT_STATES_TOPIC and next_watch is None:
             next_watch = now + WATCHDOG_PERIOD_NS
         answer = loop.compute(partial(int, now))
@@ -148,6 +148,23 @@ def rerun(
     result.compute_seconds = time.perf_counter() - started
     result.rejected = loop.rejected
     return result
+
+
+def accept(loop: ControlLoop, topic: str, msg: Any, now: int) -> None:
+    """One recorded input into the loop, as the node's subscription callbacks give it."""
+    if topic == JOINT_STATES_TOPIC:
+        loop.accept_state(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.velocity, now)
+    elif topic == WRENCH_TOPIC:
+        w = msg.wrench
+        loop.accept_wrench(
+            stamp_ns(msg.header.stamp),
+            msg.header.frame_id,
+            (w.force.x, w.force.y, w.force.z),
+            (w.torque.x, w.torque.y, w.torque.z),
+            now,
+        )
+    else:
+        loop.accept_reference(partial(reference_from_message, msg, loop.constraints, loop.motions), now)
 
 
 def apply_recorded_change(loop: ControlLoop, event: Any, now: int, fixed: set[str], result: RerunResult) -> None:

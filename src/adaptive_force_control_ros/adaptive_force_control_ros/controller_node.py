@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 from array import array
+from functools import partial
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -37,12 +38,13 @@ from std_srvs.srv import SetBool, Trigger
 from adaptive_force_control.control_loop import SCHEMA, WATCHED_INPUTS, ControlLoop, InputTopics
 from adaptive_force_control.controller import EstimatorState
 from adaptive_force_control.input_pairing import Health, Level
+from adaptive_force_control.input_validation import RejectedInputError
 from adaptive_force_control.metrics import spread
 from adaptive_force_control.scenario import CONTROLLER_NODE
 
 from . import interface
-from .loop_inputs import accept_input
 from .node_runtime import StoppableNode, run_node
+from .reference_conversion import reference_from_message
 from .ros_parameters import declare_and_validate
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
@@ -78,11 +80,11 @@ class ControllerNode(StoppableNode):
         )
         #: taken in this order before each computation: a state never overtakes what was sent before it
         self.inputs = (
-            (reference_sub, interface.JointTrajectory, interface.REFERENCE_TOPIC),
-            (wrench_sub, interface.WrenchStamped, interface.WRENCH_TOPIC),
-            (self.state_sub, interface.JointState, interface.JOINT_STATES_TOPIC),
+            (reference_sub, interface.JointTrajectory, self.accept_reference),
+            (wrench_sub, interface.WrenchStamped, self.accept_wrench),
+            (self.state_sub, interface.JointState, self.accept_state),
         )
-        self.topic_by_type = {kind: topic for _, kind, topic in self.inputs}
+        self.accept_by_type = {kind: accept for _, kind, accept in self.inputs}
         self.create_service(SetBool, "~/freeze_adaptation", self.on_freeze_adaptation)
         self.create_service(Trigger, "~/reset_estimates", self.on_reset_estimates)
         self.outputs_ready = False
@@ -113,25 +115,42 @@ class ControllerNode(StoppableNode):
     def now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def accept(
-        self, topic: str, msg: interface.JointState | interface.WrenchStamped | interface.JointTrajectory
-    ) -> None:
-        """One input into the loop; a refused one (counted by the loop) is reported, never acted on."""
-        error = accept_input(self.loop, topic, msg, self.now_ns(), time.monotonic())
+    def report_rejection(self, topic: str, error: RejectedInputError | None) -> None:
+        """A refused message (counted by the loop): reported, never acted on."""
         if error is not None:
             self.warn(f"rejected a {topic} message ({error.kind}): {error.reason}")
 
     def on_input(self, msg: interface.JointState | interface.WrenchStamped | interface.JointTrajectory) -> None:
         """Any input: it and everything waiting behind it are validated, then the newest state computed."""
-        self.accept(self.topic_by_type[type(msg)], msg)
+        self.accept_by_type[type(msg)](msg)
         self.compute()
 
     def take_waiting(self) -> None:
         """Every input message waiting in the subscriptions, taken now rather than one callback each."""
-        for subscription, kind, topic in self.inputs:
+        for subscription, kind, accept in self.inputs:
             with subscription.handle:
                 while (taken := subscription.handle.take_message(kind, False)) is not None:
-                    self.accept(topic, taken[0])
+                    accept(taken[0])
+
+    def accept_state(self, msg: interface.JointState) -> None:
+        stamp = interface.from_stamp(msg.header.stamp)
+        error = self.loop.accept_state(stamp, msg.name, msg.position, msg.velocity, self.now_ns(), time.monotonic())
+        self.report_rejection(interface.JOINT_STATES_TOPIC, error)
+
+    def accept_wrench(self, msg: interface.WrenchStamped) -> None:
+        w = msg.wrench
+        error = self.loop.accept_wrench(
+            interface.from_stamp(msg.header.stamp),
+            msg.header.frame_id,
+            (w.force.x, w.force.y, w.force.z),
+            (w.torque.x, w.torque.y, w.torque.z),
+            self.now_ns(),
+        )
+        self.report_rejection(interface.WRENCH_TOPIC, error)
+
+    def accept_reference(self, msg: interface.JointTrajectory) -> None:
+        convert = partial(reference_from_message, msg, self.loop.constraints, self.loop.motions)
+        self.report_rejection(interface.REFERENCE_TOPIC, self.loop.accept_reference(convert, self.now_ns()))
 
     def subscribers_ready(self) -> bool:
         """Outputs matched as required (so that nothing the controller publishes is lost)."""
