@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive_force_control.controller import Measurement
+from adaptive_force_control.control.controller import Measurement
 from adaptive_force_control.experiment import run
 from adaptive_force_control.scenario import (
     build_controller,

@@ -25,8 +25,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from adaptive_force_control.analysis.metrics import compute_metrics, error_metrics
 from adaptive_force_control.experiment import RunResult, run
-from adaptive_force_control.metrics import compute_metrics, error_metrics
 from adaptive_force_control.scenario import Scenario, load_scenario, override_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

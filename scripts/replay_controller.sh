@@ -69,7 +69,7 @@ export PYTHONPATH="$PWD/src/adaptive_force_control:$PWD/src/adaptive_force_contr
 "$PY" - "$bag" "$out/controller.yaml" "$scenario" "${sets[@]}" <<'PYCODE' || exit 2
 import sys
 from pathlib import Path
-from adaptive_force_control.control_loop import ControlLoop
+from adaptive_force_control.control.control_loop import ControlLoop
 from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control_ros.bag_parameters import parameter_file_text
 from adaptive_force_control_ros.bag_rerun import controller_parameters, parse_settings

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from adaptive_force_control.scara import ScaraRobot
-from adaptive_force_control.surface import Semicircle
+from adaptive_force_control.models.scara import ScaraRobot
+from adaptive_force_control.surfaces.surface import Semicircle
 
 
 @pytest.fixture

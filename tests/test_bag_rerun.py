@@ -19,7 +19,7 @@ from mcap.reader import make_reader
 from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.typesys import Stores, get_typestore
 
-from adaptive_force_control.results_io import read_series_csv
+from adaptive_force_control.analysis.results_io import read_series_csv
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 DURATION = 2.0

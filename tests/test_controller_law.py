@@ -6,8 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_force_control.controller import Measurement, q_matrix
-from adaptive_force_control.plant import state_on_surface
+from adaptive_force_control.control.controller import Measurement, q_matrix
+from adaptive_force_control.control.task_space import (
+    augmented_inertia,
+    coriolis_basis,
+    inertia_basis,
+    task_kinematics,
+)
+from adaptive_force_control.plants.rigid_plant import state_on_surface
 from adaptive_force_control.scenario import (
     build_controller,
     build_model,
@@ -17,13 +23,7 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
-from adaptive_force_control.task_space import (
-    augmented_inertia,
-    coriolis_basis,
-    inertia_basis,
-    task_kinematics,
-)
-from adaptive_force_control.trajectory import Reference
+from adaptive_force_control.trajectories.trajectory import Reference
 
 BASELINE = "config/scenarios/baseline.yaml"
 MOTION_AMPLITUDE = 0.2 * math.pi / 6.0

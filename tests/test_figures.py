@@ -6,7 +6,12 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from adaptive_force_control.figures import plot_comparisons, plot_overlays, plot_run, tangential_force_magnitude
+from adaptive_force_control.analysis.figures import (
+    plot_comparisons,
+    plot_overlays,
+    plot_run,
+    tangential_force_magnitude,
+)
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 SAMPLE_TIME = 0.005

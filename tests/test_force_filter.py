@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
-from adaptive_force_control.controller import Measurement
-from adaptive_force_control.force_filter import FirstOrderLowPass
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.control.force_filter import FirstOrderLowPass
 from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control.scenario import (
     build_controller,

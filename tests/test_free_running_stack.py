@@ -21,8 +21,8 @@ from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from adaptive_force_control.analysis.metrics import compute_metrics
 from adaptive_force_control.experiment import run
-from adaptive_force_control.metrics import compute_metrics
 from adaptive_force_control.scenario import load_scenario, override_scenario
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
@@ -133,8 +133,10 @@ def test_a_missing_input_stops_the_commands_and_the_diagnostics_name_it(tmp_path
     probe = DiagnosticsProbe(int(env["ROS_DOMAIN_ID"]))
     try:
         probe.spin_until(
-            lambda: probe.node.count_publishers("/diagnostics") >= 1
-            and probe.node.count_subscribers("/joint_states") >= readers,
+            lambda: (
+                probe.node.count_publishers("/diagnostics") >= 1
+                and probe.node.count_subscribers("/joint_states") >= readers
+            ),
             "the controller (and trajectory) in the graph",
         )
         processes["plant_sim"] = start_module(

@@ -12,9 +12,9 @@ from itertools import pairwise
 import numpy as np
 import pytest
 
-from adaptive_force_control import controller as controller_module
 from adaptive_force_control import scenario as scenario_module
-from adaptive_force_control.controller import (
+from adaptive_force_control.control import controller as controller_module
+from adaptive_force_control.control.controller import (
     ESTIMATOR_LAW,
     AdaptiveForceMotionController,
     EstimateBounds,

@@ -4,9 +4,8 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
-from adaptive_force_control.controller import Measurement
-from adaptive_force_control.input_pairing import InputPairing, Level
-from adaptive_force_control.reference_trajectory import sample_on_grid
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.control.input_pairing import InputPairing, Level
 from adaptive_force_control.scenario import (
     build_controller,
     build_model,
@@ -15,7 +14,8 @@ from adaptive_force_control.scenario import (
     build_trajectory,
     load_scenario,
 )
-from adaptive_force_control.trajectory import Harmonics, TaskTrajectory
+from adaptive_force_control.trajectories.reference_trajectory import sample_on_grid
+from adaptive_force_control.trajectories.trajectory import Harmonics, TaskTrajectory
 
 MS = 1_000_000
 T_NS = 5 * MS

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_force_control.input_validation import (
+from adaptive_force_control.control.input_validation import (
     KINDS,
     InputLimits,
     RejectedInputError,
@@ -23,7 +23,7 @@ from adaptive_force_control.input_validation import (
     latest_known_ns,
     wrench_force,
 )
-from adaptive_force_control.reference_trajectory import NS, SampledTrajectory, TrajectoryError
+from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
 
 LIMITS = InputLimits(
     max_joint_position=4.0, max_joint_speed=2.0, max_force=500.0, max_stamp_lead=0.05, max_stamp_age=1.0

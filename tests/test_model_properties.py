@@ -8,11 +8,11 @@ well conditioned.
 import numpy as np
 import pytest
 
-from adaptive_force_control import task_space
-from adaptive_force_control.controller import q_matrix
-from adaptive_force_control.plant import state_on_surface
-from adaptive_force_control.scara import ScaraRobot
-from adaptive_force_control.surface import ConstraintSurface
+from adaptive_force_control.control import task_space
+from adaptive_force_control.control.controller import q_matrix
+from adaptive_force_control.models.scara import ScaraRobot
+from adaptive_force_control.plants.rigid_plant import state_on_surface
+from adaptive_force_control.surfaces.surface import ConstraintSurface
 
 FD_STEP = 1e-6
 STATE_COUNT = 100

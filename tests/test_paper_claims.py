@@ -7,8 +7,8 @@ or a missing term in the law breaks at least one of them.
 import numpy as np
 import pytest
 
-from adaptive_force_control import controller as controller_module
-from adaptive_force_control.claims import PAPER_SCENARIOS, evaluate_claims, run_data
+from adaptive_force_control.analysis.claims import PAPER_SCENARIOS, evaluate_claims, run_data
+from adaptive_force_control.control import controller as controller_module
 from adaptive_force_control.experiment import run, run_many
 from adaptive_force_control.scenario import load_scenario
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
-from adaptive_force_control.reference_trajectory import (
+from adaptive_force_control.scenario import build_trajectory, load_scenario
+from adaptive_force_control.trajectories.reference_trajectory import (
     NS,
     ReferenceBuffer,
     SampledTrajectory,
@@ -14,7 +15,6 @@ from adaptive_force_control.reference_trajectory import (
     quintic_hermite,
     sample_on_grid,
 )
-from adaptive_force_control.scenario import build_trajectory, load_scenario
 
 PERIOD_NS = 5_000_000
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"

@@ -14,8 +14,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from adaptive_force_control.analysis.results_io import read_series_csv
+from adaptive_force_control.control.task_space import task_kinematics
 from adaptive_force_control.experiment import run
-from adaptive_force_control.results_io import read_series_csv
 from adaptive_force_control.scenario import (
     build_model,
     build_plant,
@@ -23,8 +24,7 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
-from adaptive_force_control.sensor_frames import sensor_reading
-from adaptive_force_control.task_space import task_kinematics
+from adaptive_force_control.sensing.sensor_frames import sensor_reading
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 #: every sensing effect at once: noise on all three, biases, a one-sample delay, drops on both streams

@@ -18,9 +18,9 @@ from mcap_ros2.decoder import DecoderFactory
 from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.highlevel import AnyReader
 
+from adaptive_force_control.analysis.metrics import compute_metrics
+from adaptive_force_control.analysis.results_io import read_series_csv
 from adaptive_force_control.experiment import run
-from adaptive_force_control.metrics import compute_metrics
-from adaptive_force_control.results_io import read_series_csv
 from adaptive_force_control.scenario import load_scenario
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"

@@ -9,8 +9,8 @@ from ros_processes import ROOT
 from adaptive_force_control.experiment import run
 from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control.scenario import build_model, build_plant, build_surface, load_scenario, override_scenario
-from adaptive_force_control.sensing import SensingSettings, SensorChain, SensorChannel
-from adaptive_force_control.sensor_frames import sensor_reading
+from adaptive_force_control.sensing.sensor_chain import SensingSettings, SensorChain, SensorChannel
+from adaptive_force_control.sensing.sensor_frames import sensor_reading
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 SAMPLES = 20_000

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_force_control.controller import Measurement
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.control.supervised_control import ResumeBlend, smoothstep
 from adaptive_force_control.scenario import (
     build_model,
     build_plant,
@@ -21,8 +22,7 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
-from adaptive_force_control.supervised_control import ResumeBlend, smoothstep
-from adaptive_force_control.trajectory import Reference
+from adaptive_force_control.trajectories.trajectory import Reference
 
 BASELINE = Path(__file__).resolve().parent.parent / "config" / "scenarios" / "baseline.yaml"
 

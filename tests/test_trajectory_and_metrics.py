@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_force_control.metrics import compute_metrics, estimate_errors
+from adaptive_force_control.analysis.metrics import compute_metrics, estimate_errors
 from adaptive_force_control.scenario import build_trajectory, load_scenario
-from adaptive_force_control.trajectory import Harmonics
+from adaptive_force_control.trajectories.trajectory import Harmonics
 
 
 def test_paper_trajectories():

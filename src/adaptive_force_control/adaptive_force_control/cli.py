@@ -10,13 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from .claims import PAPER_SCENARIOS, RunData, evaluate_claims, run_data
-from .experiment import RunResult, run, run_many, stderr_progress
-from .metrics import compute_metrics
-from .parameters import ConfigError
-from .report import claims_table, render_report
-from .results_io import write_json, write_series_csv
-from .scenario import Scenario, load_scenario, override_scenario
+from adaptive_force_control.analysis.claims import PAPER_SCENARIOS, RunData, evaluate_claims, run_data
+from adaptive_force_control.analysis.metrics import compute_metrics
+from adaptive_force_control.analysis.report import claims_table, render_report
+from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.experiment import RunResult, run, run_many, stderr_progress
+from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.scenario import Scenario, load_scenario, override_scenario
 
 #: the choices Section 4 leaves open, each as a change to the default scenario
 SENSITIVITY_VARIANTS: dict[str, dict[str, dict[str, Any]]] = {
@@ -56,7 +56,7 @@ def _write_run(scenario: Scenario, result: RunResult, out_dir: Path, figures: bo
         out_dir / "parameters.json",
     )
     if figures:
-        from .figures import plot_run
+        from adaptive_force_control.analysis.figures import plot_run
 
         plot_run(
             result.series,
@@ -101,7 +101,7 @@ def run_paper(args: argparse.Namespace) -> int:
     claims = evaluate_claims(data, np.array(scenarios[0].plant["parameters"]))
     figures: list[str] = []
     if not args.no_figures:
-        from .figures import plot_comparisons
+        from adaptive_force_control.analysis.figures import plot_comparisons
 
         paths = plot_comparisons({result.scenario: result.series for result in results}, out_dir)
         figures = [path.name for path in paths]

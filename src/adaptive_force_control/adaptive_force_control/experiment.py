@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .lockstep_sensing import LockstepSensing
-from .plant import PlantFaultError
-from .scenario import (
+from adaptive_force_control.control.task_space import SingularJacobianError
+from adaptive_force_control.plants.rigid_plant import PlantFaultError
+from adaptive_force_control.scenario import (
     Scenario,
     build_model,
     build_plant,
@@ -32,7 +32,7 @@ from .scenario import (
     build_surface,
     build_trajectory,
 )
-from .task_space import SingularJacobianError
+from adaptive_force_control.sensing.lockstep_sensing import LockstepSensing
 
 #: per-sample columns: name -> number of entries is taken from the data
 SERIES_ORDER = (

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .controller import (
+from adaptive_force_control.control.controller import (
     AdaptiveForceMotionController,
     ControllerGains,
     EstimateBounds,
@@ -24,19 +24,19 @@ from .controller import (
     SignAtRest,
     project_onto_bounds,
 )
-from .force_filter import FirstOrderLowPass
-from .input_validation import InputLimits
-from .parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
-from .plant import ConstrainedPlant, state_on_surface
-from .robot_model import RobotModel
-from .safety import SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction
-from .scara import ELBOW_BRANCHES, ScaraRobot
-from .sensing import SensorChain, settings_from_parameters
-from .sensor_schedule import COMMAND_LOSS_ACTIONS
-from .supervised_control import SupervisedController
-from .surface import ConstraintSurface, Semicircle
-from .task_space import inertia_basis, task_kinematics
-from .trajectory import Harmonics, TaskTrajectory
+from adaptive_force_control.control.force_filter import FirstOrderLowPass
+from adaptive_force_control.control.input_validation import InputLimits
+from adaptive_force_control.control.safety import SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction
+from adaptive_force_control.control.supervised_control import SupervisedController
+from adaptive_force_control.control.task_space import inertia_basis, task_kinematics
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.models.scara import ELBOW_BRANCHES, ScaraRobot
+from adaptive_force_control.parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
+from adaptive_force_control.plants.rigid_plant import ConstrainedPlant, state_on_surface
+from adaptive_force_control.sensing.sensor_chain import SensorChain, settings_from_parameters
+from adaptive_force_control.sensing.sensor_schedule import COMMAND_LOSS_ACTIONS
+from adaptive_force_control.surfaces.surface import ConstraintSurface, Semicircle
+from adaptive_force_control.trajectories.trajectory import Harmonics, TaskTrajectory
 
 PLANT_NODE = "plant_sim"
 TRAJECTORY_NODE = "trajectory"

@@ -26,9 +26,9 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap_ros2.reader import read_ros2_messages
 
-from adaptive_force_control.metrics import compute_metrics, error_metrics, estimate_errors
-from adaptive_force_control.reference_trajectory import NS, ReferenceBuffer
-from adaptive_force_control.results_io import write_json, write_series_csv
+from adaptive_force_control.analysis.metrics import compute_metrics, error_metrics, estimate_errors
+from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.trajectories.reference_trajectory import NS, ReferenceBuffer
 
 from .bag_comparison import check_labels, default_labels, write_comparison
 from .bag_parameters import node_parameters
@@ -295,7 +295,7 @@ def analyse(
     write_json(metrics, out_dir / "metrics.json")
     write_series_csv(series, out_dir / "timeseries.csv")
     if figures:
-        from adaptive_force_control.figures import plot_run
+        from adaptive_force_control.analysis.figures import plot_run
 
         plot_run(
             series,

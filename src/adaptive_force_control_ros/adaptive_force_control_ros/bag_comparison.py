@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from adaptive_force_control.results_io import write_json
+from adaptive_force_control.analysis.results_io import write_json
 
 #: (metrics key, Markdown header) of the table's columns, in order; a key no run has is left out
 COLUMNS = (
@@ -183,7 +183,7 @@ def write_comparison(
     out_dir.mkdir(parents=True, exist_ok=True)
     figures: list[Path] = []
     if series is not None:
-        from adaptive_force_control.figures import plot_overlays
+        from adaptive_force_control.analysis.figures import plot_overlays
 
         figures = plot_overlays(
             series,

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from mcap_ros2.reader import read_ros2_messages
 
-from adaptive_force_control.reference_trajectory import NS
-from adaptive_force_control.results_io import write_json, write_series_csv
+from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.trajectories.reference_trajectory import NS
 
 from .reference_conversion import stamp_ns
 

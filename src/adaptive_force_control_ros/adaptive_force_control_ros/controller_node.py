@@ -35,11 +35,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
-from adaptive_force_control.control_loop import SCHEMA, WATCHED_INPUTS, ControlLoop, InputTopics
-from adaptive_force_control.controller import EstimatorState
-from adaptive_force_control.input_pairing import Health, Level
-from adaptive_force_control.input_validation import RejectedInputError
-from adaptive_force_control.metrics import spread
+from adaptive_force_control.analysis.metrics import spread
+from adaptive_force_control.control.control_loop import SCHEMA, WATCHED_INPUTS, ControlLoop, InputTopics
+from adaptive_force_control.control.controller import EstimatorState
+from adaptive_force_control.control.input_pairing import Health, Level
+from adaptive_force_control.control.input_validation import RejectedInputError
 from adaptive_force_control.scenario import CONTROLLER_NODE
 
 from . import interface

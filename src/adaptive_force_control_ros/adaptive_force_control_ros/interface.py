@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from adaptive_force_control.reference_trajectory import SampledTrajectory
+from adaptive_force_control.trajectories.reference_trajectory import SampledTrajectory
 
 from .reference_conversion import stamp_ns
 from .topic_names import (  # noqa: F401 - the contract's names, used through this module by the nodes

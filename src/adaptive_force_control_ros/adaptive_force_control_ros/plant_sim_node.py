@@ -49,10 +49,11 @@ from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from adaptive_force_control.input_validation import RejectedInputError, check_command
-from adaptive_force_control.metrics import spread
-from adaptive_force_control.plant import PlantFaultError, PlantMeasurement
-from adaptive_force_control.robot_model import RobotModel
+from adaptive_force_control.analysis.metrics import spread
+from adaptive_force_control.control.input_validation import RejectedInputError, check_command
+from adaptive_force_control.control.task_space import SingularJacobianError
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.plants.rigid_plant import PlantFaultError, PlantMeasurement
 from adaptive_force_control.scenario import (
     PLANT_NODE,
     PLANT_SCHEMA,
@@ -62,10 +63,9 @@ from adaptive_force_control.scenario import (
     build_sensing,
     build_surface,
 )
-from adaptive_force_control.sensing import SensorChain
-from adaptive_force_control.sensor_frames import sensor_reading
-from adaptive_force_control.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule, rate_period_ns
-from adaptive_force_control.task_space import SingularJacobianError
+from adaptive_force_control.sensing.sensor_chain import SensorChain
+from adaptive_force_control.sensing.sensor_frames import sensor_reading
+from adaptive_force_control.sensing.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule, rate_period_ns
 
 from . import interface
 from .node_runtime import StoppableNode, run_node

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from adaptive_force_control.reference_trajectory import NS, SampledTrajectory, TrajectoryError
+from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
 
 #: what each point carries, per task coordinate (r_p: r_pd and derivatives; r_f: lambda_d in effort)
 POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .robot_model import RobotModel
+from adaptive_force_control.models.robot_model import RobotModel
 
 ELBOW_BRANCHES = ("up", "down")
 

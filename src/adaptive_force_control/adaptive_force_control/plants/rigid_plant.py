@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import small_linalg
-from .robot_model import RobotModel
-from .surface import ConstraintSurface
-from .task_space import SingularJacobianError
+from adaptive_force_control import small_linalg
+from adaptive_force_control.control.task_space import SingularJacobianError
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.surfaces.surface import ConstraintSurface
 
 #: lambda above this (N) means the surface would have to pull on the end effector
 CONTACT_RELEASE_TOLERANCE = 1e-9

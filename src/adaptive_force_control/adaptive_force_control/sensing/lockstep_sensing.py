@@ -18,12 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controller import Measurement
-from .plant import PlantMeasurement
-from .reference_trajectory import NS
-from .robot_model import RobotModel
-from .sensing import SensorChain
-from .sensor_frames import contact_force_from_sensor, sensor_reading
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.plants.rigid_plant import PlantMeasurement
+from adaptive_force_control.sensing.sensor_chain import SensorChain
+from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, sensor_reading
+from adaptive_force_control.trajectories.reference_trajectory import NS
 
 
 @dataclass(frozen=True)

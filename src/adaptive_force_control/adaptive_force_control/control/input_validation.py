@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .reference_trajectory import NS, SampledTrajectory
+from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory
 
 #: the kinds a rejection is counted under
 KINDS = ("malformed", "names", "size", "non_finite", "out_of_range", "frame", "stamp_ahead", "stamp_behind", "jump")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .trajectory import Reference
+from adaptive_force_control.trajectories.trajectory import Reference
 
 NS = 1_000_000_000
 

@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from . import small_linalg
+from adaptive_force_control import small_linalg
 
 
 def normal_component(normals: np.ndarray, force: np.ndarray) -> np.ndarray:

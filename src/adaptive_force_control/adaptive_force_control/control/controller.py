@@ -26,11 +26,9 @@ from enum import StrEnum
 
 import numpy as np
 
-from . import small_linalg
-from .force_filter import FirstOrderLowPass
-from .robot_model import RobotModel
-from .surface import ConstraintSurface, normal_component
-from .task_space import (
+from adaptive_force_control import small_linalg
+from adaptive_force_control.control.force_filter import FirstOrderLowPass
+from adaptive_force_control.control.task_space import (
     coriolis_basis,
     friction_regressor,
     gravity_basis,
@@ -39,7 +37,9 @@ from .task_space import (
     slip_direction,
     task_kinematics,
 )
-from .trajectory import Reference
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.surfaces.surface import ConstraintSurface, normal_component
+from adaptive_force_control.trajectories.trajectory import Reference
 
 
 class FrictionCompensation(StrEnum):

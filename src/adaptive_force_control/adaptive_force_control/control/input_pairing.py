@@ -21,9 +21,9 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from .metrics import spread
-from .reference_trajectory import NS, ReferenceBuffer, SampledTrajectory
-from .trajectory import Reference
+from adaptive_force_control.analysis.metrics import spread
+from adaptive_force_control.trajectories.reference_trajectory import NS, ReferenceBuffer, SampledTrajectory
+from adaptive_force_control.trajectories.trajectory import Reference
 
 State = TypeVar("State")
 Wrench = TypeVar("Wrench")

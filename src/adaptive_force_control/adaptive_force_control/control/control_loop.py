@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from .controller import ControllerSignals, ControlOutput, Measurement
-from .input_pairing import InputPairing
-from .input_validation import (
+from adaptive_force_control.control.controller import ControllerSignals, ControlOutput, Measurement
+from adaptive_force_control.control.input_pairing import InputPairing
+from adaptive_force_control.control.input_validation import (
     RejectedInputError,
     check_continuity,
     check_joint_values,
@@ -31,9 +31,9 @@ from .input_validation import (
     latest_known_ns,
     wrench_force,
 )
-from .parameters import ConfigError
-from .reference_trajectory import NS, SampledTrajectory, TrajectoryError
-from .scenario import (
+from adaptive_force_control.control.supervised_control import SupervisedStep
+from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.scenario import (
     CONTROLLER_NODE,
     CONTROLLER_SCHEMA,
     RUNTIME_PARAMETERS,
@@ -45,9 +45,9 @@ from .scenario import (
     build_surface,
     validate_node,
 )
-from .sensor_frames import contact_force_from_sensor
-from .supervised_control import SupervisedStep
-from .trajectory import Reference
+from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor
+from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
+from adaptive_force_control.trajectories.trajectory import Reference
 
 #: the inputs a watchdog watches: name and age parameter
 WATCHED_INPUTS = (

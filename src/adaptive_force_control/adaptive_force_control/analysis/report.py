@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .claims import Claim
+from adaptive_force_control.analysis.claims import Claim
 
 _COLUMNS = (
     ("rms_e_p", "rms e_p (mm)", 1e3),

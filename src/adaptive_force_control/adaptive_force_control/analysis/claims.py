@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .metrics import compute_metrics
+from adaptive_force_control.analysis.metrics import compute_metrics
 
 PAPER_SCENARIOS = ("baseline", "no_adaptation", "kf_0", "kf_0p04", "gf_0p5", "gf_1")
 TRUE_FRICTION = 0.2

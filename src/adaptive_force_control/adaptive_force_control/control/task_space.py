@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import small_linalg
-from .robot_model import RobotModel
-from .surface import ConstraintSurface
+from adaptive_force_control import small_linalg
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.surfaces.surface import ConstraintSurface
 
 
 class SingularJacobianError(RuntimeError):

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .robot_model import RobotModel
+from adaptive_force_control.models.robot_model import RobotModel
 
 
 def planar_rotation(angle: float) -> np.ndarray:

@@ -15,11 +15,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .controller import AdaptiveForceMotionController, ControlOutput, Measurement
-from .robot_model import RobotModel
-from .safety import SafeTorque, SafetySupervisor, SupervisedTorque
-from .task_space import SingularJacobianError
-from .trajectory import Reference
+from adaptive_force_control.control.controller import AdaptiveForceMotionController, ControlOutput, Measurement
+from adaptive_force_control.control.safety import SafeTorque, SafetySupervisor, SupervisedTorque
+from adaptive_force_control.control.task_space import SingularJacobianError
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.trajectories.trajectory import Reference
 
 
 def smoothstep(tau: float) -> tuple[float, float, float]:
