@@ -25,6 +25,8 @@ class RobotModel(ABC):
     parameter_count: int
     #: physical meaning of each beta_i, for logs and messages
     parameter_names: tuple[str, ...]
+    #: x = [tool point position (this many entries, 2 planar or 3 spatial); tool orientation coordinates]
+    position_dimension: int
 
     @abstractmethod
     def inertia_basis(self, q: np.ndarray) -> np.ndarray:
@@ -60,6 +62,23 @@ class RobotModel(ABC):
     @abstractmethod
     def inverse_kinematics(self, x: np.ndarray, branch: str) -> np.ndarray:
         """Joint angles reaching x on the named branch; raises ValueError when out of reach."""
+
+    def regressor(
+        self, q: np.ndarray, qd: np.ndarray, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool = True
+    ) -> np.ndarray:
+        """Y(q, qd, a, w), shape (n, k), with Y beta = M(q) a + C(q, qd) w + g(q) of (1) (Property 3).
+
+        Without ``gravity`` the g(q) part is left out. Every regressor of (15) is this one with
+        a and w built from the task-space signals (see task_space.parameter_regressor).
+        """
+        y = self.inertia_basis(q) @ acceleration + self.coriolis_basis(q, qd) @ velocity
+        if gravity:
+            y = y + self.gravity_basis(q)
+        return y.T
+
+    def bias_forces(self, q: np.ndarray, qd: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        """C(q, qd) qd + g(q) of (1) for parameters beta."""
+        return self.coriolis(q, qd, beta) @ qd + self.gravity(q, beta)
 
     def inertia(self, q: np.ndarray, beta: np.ndarray) -> np.ndarray:
         """M(q) of (1) for parameters beta."""

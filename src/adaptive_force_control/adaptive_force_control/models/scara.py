@@ -21,6 +21,7 @@ class ScaraRobot(RobotModel):
 
     dof = 2
     parameter_count = 3
+    position_dimension = 2
     parameter_names = ("m2*lc2*l1", "m2*lc2^2+I2", "m1*lc1^2+I1+m2*l1^2+m2*lc2^2+I2")
 
     def __init__(self, link_lengths: tuple[float, float], base_position: tuple[float, float]):
