@@ -92,7 +92,7 @@ def test_colcon_build_puts_the_executables_where_ros2_run_looks(tmp_path):
     assert executables == ["adaptive_controller", "analyze_bag", "plant_sim", "player", "recorder", "trajectory"]
     assert all(os.access(Path(prefix) / "lib" / "adaptive_force_control_ros" / e, os.X_OK) for e in executables)
     site = install / "adaptive_force_control" / "lib" / "python3.11" / "site-packages"
-    assert (site / "adaptive_force_control" / "controller.py").is_file()
+    assert (site / "adaptive_force_control" / "control" / "controller.py").is_file()
 
 
 def test_lockstep_stack_reproduces_the_in_process_run_sample_for_sample(lockstep_run, in_process_baseline):
