@@ -338,15 +338,7 @@ def test_parameter_regressor_reproduces_eq_15(scara, semicircle, model_class):
         z_r, z_v = rng.uniform(-1.0, 1.0, 2), rng.uniform(-10.0, 10.0, 2)
         normal_force = rng.uniform(-30.0, 5.0, 1)
         k_f, g_f = rng.uniform(0.005, 0.1, 1), rng.uniform(0.0, 1.0, 1)
-        regressor = task_space.parameter_regressor(
-            task_space.inertia_basis(model, kin),
-            task_space.coriolis_basis(model, kin),
-            task_space.gravity_basis(model, kin),
-            z_r,
-            z_v,
-            k_f,
-            normal_force,
-        )
+        regressor = task_space.parameter_regressor(model, kin, z_r, z_v, k_f, normal_force)
         assert regressor.shape == (2, 3)
         for _ in range(3):  # one regressor serves every beta
             beta_hat = rng.uniform(-1.0, 4.0, 3)

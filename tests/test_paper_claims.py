@@ -4,6 +4,8 @@ The tolerances are those of claims.py; the mutation tests below show that a wron
 or a missing term in the law breaks at least one of them.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -89,9 +91,24 @@ def test_a_wrong_friction_sign_breaks_the_friction_claim(monkeypatch):
     assert not claims["friction_estimate"].reproduced
 
 
+class WithoutCoriolis:
+    """The controller's model with C(q, dq) of (1) left out of every regressor (with dJ_q = 0: no C(r, dr))."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def regressor(self, q, qd, acceleration, velocity, gravity=True):
+        return self.model.regressor(q, qd, acceleration, 0.0 * velocity, gravity)
+
+
 def test_a_missing_coriolis_term_breaks_the_tracking_claims(monkeypatch):
-    original = controller_module.coriolis_basis
-    claims = claims_with(monkeypatch, ["baseline", "no_adaptation"], coriolis_basis=lambda *a: 0.0 * original(*a))
+    original = controller_module.parameter_regressor
+
+    def without_coriolis(model, kin, *rest):
+        still = dataclasses.replace(kin, joint_task_jacobian_dot=0.0 * kin.joint_task_jacobian_dot)
+        return original(WithoutCoriolis(model), still, *rest)
+
+    claims = claims_with(monkeypatch, ["baseline", "no_adaptation"], parameter_regressor=without_coriolis)
     assert not (claims["force_tracking"].reproduced and claims["adaptation_helps"].reproduced)
 
 
@@ -99,9 +116,11 @@ def test_a_wrong_sign_of_b_m_prime_breaks_a_claim(monkeypatch):
     """B'_m = -[0; M_21 K_f] of (11) with the sign flipped."""
     original = controller_module.parameter_regressor
 
-    def flipped(inertia, coriolis, gravity, z_r, z_v, force_gain, normal_force):
-        b_m_prime = original(inertia, 0 * coriolis, 0 * gravity, 0 * z_r, 0 * z_v, force_gain, normal_force)
-        return original(inertia, coriolis, gravity, z_r, z_v, force_gain, normal_force) - 2 * b_m_prime
+    def flipped(model, kin, z_r, z_v, force_gain, normal_force):
+        b_m_prime = original(model, kin, 0 * z_r, 0 * z_v, force_gain, normal_force) - original(
+            model, kin, 0 * z_r, 0 * z_v, force_gain, 0 * normal_force
+        )
+        return original(model, kin, z_r, z_v, force_gain, normal_force) - 2 * b_m_prime
 
     claims = claims_with(monkeypatch, ["baseline"], parameter_regressor=flipped)
     assert not (claims["friction_estimate"].reproduced and claims["reversal_jump"].reproduced)

@@ -28,7 +28,7 @@ from adaptive_force_control.control.force_filter import FirstOrderLowPass
 from adaptive_force_control.control.input_validation import InputLimits
 from adaptive_force_control.control.safety import SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction
 from adaptive_force_control.control.supervised_control import SupervisedController
-from adaptive_force_control.control.task_space import inertia_basis, task_kinematics
+from adaptive_force_control.control.task_space import task_inertia, task_kinematics
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ELBOW_BRANCHES, ScaraRobot
 from adaptive_force_control.parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
@@ -619,8 +619,7 @@ def force_coupling_peak(
     peak = 0.0
     for motion in motions:
         q, qd = state_on_surface(model, surface, motion, np.zeros_like(motion), elbow)
-        basis = inertia_basis(model, task_kinematics(model, surface, q, qd))
-        inertia = (parameters @ basis.reshape(len(parameters), -1)).reshape(basis.shape[1:])
+        inertia = task_inertia(model, task_kinematics(model, surface, q, qd), parameters)
         coupling = inertia[:m, m:] @ np.linalg.solve(inertia[m:, m:], inertia[m:, :m])
         peak = max(peak, float(np.linalg.eigvalsh(coupling)[-1]))
     return peak

@@ -29,12 +29,10 @@ import numpy as np
 from adaptive_force_control import small_linalg
 from adaptive_force_control.control.force_filter import FirstOrderLowPass
 from adaptive_force_control.control.task_space import (
-    coriolis_basis,
     friction_regressor,
-    gravity_basis,
-    inertia_basis,
     parameter_regressor,
     slip_direction,
+    task_inertia,
     task_kinematics,
 )
 from adaptive_force_control.models.robot_model import RobotModel
@@ -263,17 +261,7 @@ class AdaptiveForceMotionController:
             ]
         )
 
-        joint_inertia_basis = self.model.inertia_basis(kin.q)
-        inertia_per_parameter = inertia_basis(self.model, kin, joint_inertia_basis)
-        y_beta = parameter_regressor(
-            inertia_per_parameter,
-            coriolis_basis(self.model, kin, joint_inertia_basis),
-            gravity_basis(self.model, kin),
-            z_r,
-            z_v,
-            g.force_gain,
-            normal_force,
-        )
+        y_beta = parameter_regressor(self.model, kin, z_r, z_v, g.force_gain, normal_force)
         slip = self._slip(kin.motion_velocity)
         if self.friction_compensation is FrictionCompensation.MEASURED:
             # (35): B lambda = J_x^-T F_t, with F_t the tangential part of the measured force.
@@ -291,10 +279,7 @@ class AdaptiveForceMotionController:
         task_torque[m:] -= g.position_gain * motion_error
         torque = kin.joint_task_jacobian.T @ task_torque
 
-        k = len(self.parameter_estimate)
-        inertia_estimate = (self.parameter_estimate @ inertia_per_parameter.reshape(k, -1)).reshape(
-            inertia_per_parameter.shape[1:]
-        )
+        inertia_estimate = task_inertia(self.model, kin, self.parameter_estimate)
         q_sigma_min = small_linalg.smallest_singular_value(
             q_matrix(inertia_estimate, inertia_estimate, np.zeros((len(s), m)), g.force_gain, g.force_feedback_gain)
         )

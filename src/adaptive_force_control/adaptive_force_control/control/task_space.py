@@ -132,10 +132,29 @@ def augmented_coriolis(coriolis: np.ndarray, m: int) -> np.ndarray:
     return ch
 
 
+def task_inertia(model: RobotModel, kin: TaskKinematics, beta: np.ndarray) -> np.ndarray:
+    """M(r) = J_q^-T M(q) J_q^-1 of (9) for parameters beta."""
+    jinv = kin.joint_task_jacobian_inv
+    return jinv.T @ model.inertia(kin.q, beta) @ jinv
+
+
+def task_regressor(
+    model: RobotModel, kin: TaskKinematics, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool = True
+) -> np.ndarray:
+    """Regressor of M(r) u + C(r, dr) w (+ g(r)) of (9), shape (n, k), from the joint-space one (Property 3).
+
+    With w_q = J_q^-1 w and a_q = J_q^-1 (u - dJ_q/dt w_q), (9) gives
+    M(r) u + C(r, dr) w + g(r) = J_q^-T [M(q) a_q + C(q, dq) w_q + g(q)].
+    """
+    jinv = kin.joint_task_jacobian_inv
+    joint_velocity = jinv @ velocity
+    joint_acceleration = jinv @ (acceleration - kin.joint_task_jacobian_dot @ joint_velocity)
+    return jinv.T @ model.regressor(kin.q, kin.qd, joint_acceleration, joint_velocity, gravity)
+
+
 def parameter_regressor(
-    inertia_per_parameter: np.ndarray,
-    coriolis_per_parameter: np.ndarray,
-    gravity_per_parameter: np.ndarray,
+    model: RobotModel,
+    kin: TaskKinematics,
     z_r: np.ndarray,
     z_v: np.ndarray,
     force_gain: np.ndarray,
@@ -146,13 +165,21 @@ def parameter_regressor(
     Y_beta beta = H_beta(r_p) z_v + C_h z_r + g + B'_m lambda, where H_beta is H without its
     known upper-left block (I + G_f) K_f^-1 (that part of H z_v is the known feedforward
     (I + G_f) lambda_d and is kept out of the regressor), and B'_m = -[0; M_21 K_f] of (11).
+    H_beta and C_h are M(r) and C(r, dr) with their upper-left m x m blocks removed, so
+    Y_beta = Y(z_v, z_r) minus, in the first m rows, Y([z_vf; 0], [z_rf; 0]), and minus, in
+    the other rows, the regressor of M(r) [K_f lambda; 0] (task_regressor for each).
     """
     m = len(force_gain)
-    h_beta = inertia_per_parameter.copy()
-    h_beta[:, :m, :m] = 0.0
-    y = h_beta @ z_v + augmented_coriolis(coriolis_per_parameter, m) @ z_r + gravity_per_parameter
-    y[:, m:] -= inertia_per_parameter[:, m:, :m] @ (force_gain * normal_force)
-    return y.T
+    constraint_part = np.zeros_like(z_v)
+    constraint_part[:m] = z_v[:m]
+    constraint_velocity = np.zeros_like(z_r)
+    constraint_velocity[:m] = z_r[:m]
+    force_part = np.zeros_like(z_v)
+    force_part[:m] = force_gain * normal_force
+    y = task_regressor(model, kin, z_v, z_r)
+    y[:m] -= task_regressor(model, kin, constraint_part, constraint_velocity, gravity=False)[:m]
+    y[m:] -= task_regressor(model, kin, force_part, np.zeros_like(z_r), gravity=False)[m:]
+    return y
 
 
 def friction_regressor(
