@@ -17,6 +17,22 @@ crossing time is located, the velocity is set to exactly zero, and the plant eit
 sticks (if the static force needed lies inside the friction cone) or slides off in the
 one direction consistent with the resulting acceleration. While stuck the state is at
 rest and the stick condition is re-tested at every substep.
+
+With more than one motion coordinate (a spatial arm on a plane, sphere or cylinder: one
+constraint, the contact point sliding in two dimensions, the tool free to turn) friction
+is two-dimensional Coulomb friction, F_t = -mu |lambda| v_t / |v_t|, along the contact
+point's own tangential velocity v_t, re-evaluated at every RK4 stage (its direction turns
+as the point slides). The stick-slip model:
+  - sliding stops when, over a substep, v_t turns by more than 90 degrees or its speed
+    falls below ``stick_speed``: the tangential velocity is then removed (the remaining
+    joint motion, e.g. the tool turning, is kept), without locating the instant inside the
+    substep (an O(h) error in the stopping time, unlike the event of the one-coordinate case);
+  - while stuck the contact point is held by two more constraint rows (its tangential
+    position coordinates do not move) and the static tangential force they need is
+    compared with the cone mu |lambda| at every substep;
+  - it slides off when that force leaves the cone, in the direction d for which the
+    tangential acceleration under sliding friction -mu |lambda| d points along d (found by
+    fixed-point iteration from the static force's direction).
 """
 
 from __future__ import annotations
@@ -36,6 +52,7 @@ _EVENT_TOLERANCE = 1e-13
 _MAX_EVENT_ITERATIONS = 60
 _PROJECTION_TOLERANCE = 1e-15
 _MAX_PROJECTION_ITERATIONS = 3
+_ONSET_ITERATIONS = 8
 
 
 class PlantFaultError(RuntimeError):
@@ -97,7 +114,9 @@ class ConstrainedPlant:
         initial_torque: np.ndarray | None = None,
         unilateral: bool = True,
         min_singular_value: float = 1e-3,
+        stick_speed: float = 1e-6,
     ):
+        """``stick_speed``: tangential speed (m/s) below which 2-D sliding stops (see the module docstring)."""
         if sample_time <= 0.0:
             raise ValueError(f"sample_time must be positive, got {sample_time}")
         if substeps < 1:
@@ -107,11 +126,19 @@ class ConstrainedPlant:
         self.parameters = np.asarray(parameters, dtype=float)
         self.friction = np.asarray(friction, dtype=float)
         self._has_friction = bool(np.any(self.friction != 0.0))
-        if surface.motion_count != 1 and self._has_friction:
+        #: friction along the contact point's own velocity (2-D), else the one-coordinate event model
+        self._spatial_friction = self._has_friction and surface.motion_count > 1
+        if self._spatial_friction and surface.constraint_count != 1:
             raise ValueError(
-                "Coulomb friction is simulated for surfaces with one motion coordinate; "
-                f"this surface has {surface.motion_count}"
+                "Coulomb friction with more than one motion coordinate is simulated for one contact "
+                f"(one constraint); this surface has {surface.constraint_count}"
             )
+        if model.dof != surface.dimension or model.position_dimension != surface.position_dimension:
+            raise ValueError(
+                f"the robot's {model.dof} end-effector coordinates ({model.position_dimension} of position) do not "
+                f"match the surface's {surface.dimension} ({surface.position_dimension} of position)"
+            )
+        self.stick_speed = float(stick_speed)
         self.sample_time = float(sample_time)
         self.substeps = int(substeps)
         self.unilateral = unilateral
@@ -167,6 +194,8 @@ class ConstrainedPlant:
         constraint_rows_dot = surface.task_jacobian_dot(x, xd)[:m] @ jacobian + task_jacobian[:m] @ model.jacobian_dot(
             q, qd
         )
+        if self._spatial_friction:
+            slip = self._sliding_direction(task_jacobian, xd, slip)
         friction = surface.friction_directions(x, slip) * self.friction
         force_directions = task_jacobian[:m].T + friction
         system = np.zeros((n + m, n + m))
@@ -174,7 +203,7 @@ class ConstrainedPlant:
         system[:n, n:] = jacobian.T @ force_directions
         system[n:, :n] = constraint_rows
         rhs = np.empty(n + m)
-        rhs[:n] = self.torque - model.coriolis(q, qd, self.parameters) @ qd - model.gravity(q, self.parameters)
+        rhs[:n] = self.torque - model.bias_forces(q, qd, self.parameters)
         rhs[n:] = -constraint_rows_dot @ qd
         solution = np.linalg.solve(system, rhs)
         pulling = solution[n:] > 0.0
@@ -195,8 +224,71 @@ class ConstrainedPlant:
         normals = self.surface.task_jacobian(x)[: self.surface.constraint_count]
         return force, normal, force - normals.T @ normal
 
+    def _sliding_direction(self, task_jacobian: np.ndarray, xd: np.ndarray, slip: np.ndarray) -> np.ndarray:
+        """Unit direction of dr_p/dt when the contact point slides, else ``slip`` (the onset direction)."""
+        tangential_speed = float(np.linalg.norm(xd[: self.surface.position_dimension]))
+        if tangential_speed == 0.0:
+            return slip
+        motion_velocity = task_jacobian[self.surface.constraint_count :] @ xd
+        return motion_velocity / np.linalg.norm(motion_velocity)
+
+    def _holding_rows(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Rows of J_q (and d/dt) that hold the contact point: r_f and its tangential r_p entries; J, J_x."""
+        model, surface = self.model, self.surface
+        held = surface.position_dimension
+        jacobian = model.jacobian(q)
+        x = model.forward_kinematics(q)
+        task_jacobian = surface.task_jacobian(x)
+        rows = task_jacobian[:held] @ jacobian
+        rows_dot = surface.task_jacobian_dot(x, jacobian @ qd)[:held] @ jacobian + task_jacobian[
+            :held
+        ] @ model.jacobian_dot(q, qd)
+        return rows, rows_dot, jacobian, task_jacobian
+
+    def _solve_stuck(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """qdd with the contact point held, the Cartesian contact force F and lambda (2-D friction, stuck)."""
+        n, held = self.model.dof, self.surface.position_dimension
+        rows, rows_dot, _, task_jacobian = self._holding_rows(q, qd)
+        system = np.zeros((n + held, n + held))
+        system[:n, :n] = self.model.inertia(q, self.parameters)
+        system[:n, n:] = rows.T
+        system[n:, :n] = rows
+        rhs = np.empty(n + held)
+        rhs[:n] = self.torque - self.model.bias_forces(q, qd, self.parameters)
+        rhs[n:] = -rows_dot @ qd
+        solution = np.linalg.solve(system, rhs)
+        force = task_jacobian[:held].T @ solution[n:]
+        return solution[:n], force, self.surface.normal_force(self.model.forward_kinematics(q), force)
+
+    def _release_direction(self, q: np.ndarray, qd: np.ndarray, static_force: np.ndarray) -> np.ndarray:
+        """Slip direction at the onset of 2-D sliding: d with the tangential acceleration along d."""
+        m, held = self.surface.constraint_count, self.surface.position_dimension
+        x = self.model.forward_kinematics(q)
+        task_jacobian = self.surface.task_jacobian(x)
+        normals = task_jacobian[:m]
+        tangential = static_force - normals.T @ self.surface.normal_force(x, static_force)
+        direction = tangential[:held] / np.linalg.norm(tangential[:held])
+        for _ in range(_ONSET_ITERATIONS):
+            slip = self._motion_direction(task_jacobian, direction)
+            qdd, _, _ = self._solve(q, qd, slip)
+            acceleration = (self.model.jacobian(q) @ qdd)[:held]
+            acceleration -= normals[:, :held].T @ (normals[:, :held] @ acceleration)
+            size = float(np.linalg.norm(acceleration))
+            if size == 0.0:
+                break
+            direction = acceleration / size
+        return self._motion_direction(task_jacobian, direction)
+
+    def _motion_direction(self, task_jacobian: np.ndarray, cartesian_direction: np.ndarray) -> np.ndarray:
+        """Unit dr_p for the contact point moving along ``cartesian_direction`` (orientation still)."""
+        m, held = self.surface.constraint_count, self.surface.position_dimension
+        motion = task_jacobian[m:, :held] @ cartesian_direction
+        return motion / np.linalg.norm(motion)
+
     def _contact_force(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self._stuck(slip):
+        if self._stuck(slip) and self._spatial_friction:
+            _, force, normal = self._solve_stuck(q, qd)
+        elif self._stuck(slip):
             force, normal, _ = self._static_force(q)
         else:
             _, normal, directions = self._solve(q, qd, slip)
@@ -224,6 +316,9 @@ class ConstrainedPlant:
         )
 
     def _substep(self, start: float, h: float) -> None:
+        if self._spatial_friction:
+            self._spatial_substep(start, h)
+            return
         if self._stuck(self.slip):
             self.slip = self._slip_at_rest(self.q)
             if self._stuck(self.slip):
@@ -243,6 +338,72 @@ class ConstrainedPlant:
                 q, qd, _ = self._rk4(q, qd, self.slip, h - crossing)
         self.q, rows = self._project_position(q)
         self.qd = self._project_velocity(rows, qd)
+
+    def _spatial_substep(self, start: float, h: float) -> None:
+        """One substep under 2-D friction: held, sliding, stopping or sliding off (module docstring)."""
+        if self._stuck(self.slip):
+            _, force, normal = self._solve_stuck(self.q, self.qd)
+            self._check_contact(normal)
+            if self._inside_cone(force, normal):
+                q, qd = self._rk4_stuck(self.q, self.qd, h)
+                self.q, _ = self._project_position(q)
+                self.qd = self._project_velocity(self._holding_rows(self.q, qd)[0], qd)
+                return
+            self.slip = self._release_direction(self.q, self.qd, force)
+        before = self._tangential_direction(self.q, self.qd, self.slip)
+        q, qd, normal = self._rk4(self.q, self.qd, self.slip, h)
+        self._check_contact(normal)
+        q, rows = self._project_position(q)
+        qd = self._project_velocity(rows, qd)
+        after = (self.model.jacobian(q) @ qd)[: self.surface.position_dimension]
+        speed = float(np.linalg.norm(after))
+        self.q, self.qd = q, qd
+        if speed < self.stick_speed or float(after @ before) <= 0.0:
+            self.qd = self._project_velocity(self._holding_rows(q, qd)[0], qd)
+            self.reversals.append(start + h)
+            self.slip = self._spatial_slip_at_rest(self.q, self.qd)
+        else:
+            self.slip = self._sliding_direction(
+                self.surface.task_jacobian(self.model.forward_kinematics(q)), self.model.jacobian(q) @ qd, self.slip
+            )
+
+    def _tangential_direction(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> np.ndarray:
+        """The contact point's velocity, or (at rest) the Cartesian direction of ``slip``."""
+        held = self.surface.position_dimension
+        velocity = (self.model.jacobian(q) @ qd)[:held]
+        if velocity.any():
+            return velocity
+        task_jacobian = self.surface.task_jacobian(self.model.forward_kinematics(q))
+        m = self.surface.constraint_count
+        return small_linalg.solve(task_jacobian, np.concatenate([np.zeros(m), slip]))[:held]
+
+    def _inside_cone(self, force: np.ndarray, normal: np.ndarray) -> bool:
+        """|F_t| <= mu |lambda| for the contact force F (one constraint)."""
+        x = self.model.forward_kinematics(self.q)
+        normals = self.surface.task_jacobian(x)[: self.surface.constraint_count]
+        tangential = (force - normals.T @ normal)[: self.surface.position_dimension]
+        return float(np.linalg.norm(tangential)) <= float(np.sum(self.friction * np.abs(normal)))
+
+    def _spatial_slip_at_rest(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Zero (stuck) when the static force lies in the cone, else the direction it slides off in."""
+        _, force, normal = self._solve_stuck(q, qd)
+        if self._inside_cone(force, normal):
+            return np.zeros(self.surface.motion_count)
+        return self._release_direction(q, qd, force)
+
+    def _rk4_stuck(self, q: np.ndarray, qd: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """One classical RK4 step of length h with the contact point held."""
+        k1v = self._solve_stuck(q, qd)[0]
+        k2q = qd + 0.5 * h * k1v
+        k2v = self._solve_stuck(q + 0.5 * h * qd, k2q)[0]
+        k3q = qd + 0.5 * h * k2v
+        k3v = self._solve_stuck(q + 0.5 * h * k2q, k3q)[0]
+        k4q = qd + h * k3v
+        k4v = self._solve_stuck(q + h * k3q, k4q)[0]
+        return (
+            q + (h / 6.0) * (qd + 2.0 * k2q + 2.0 * k3q + k4q),
+            qd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v),
+        )
 
     def _locate_reversal(self, h: float) -> float:
         """Time inside the substep at which the sliding velocity reaches zero (Illinois method)."""
@@ -289,6 +450,13 @@ class ConstrainedPlant:
 
     def _slip_from_state(self) -> np.ndarray:
         """Sliding direction of the initial state (zero without friction, where it plays no part)."""
+        if self._spatial_friction:
+            velocity = self.model.jacobian(self.q) @ self.qd
+            if np.linalg.norm(velocity[: self.surface.position_dimension]) == 0.0:
+                return self._spatial_slip_at_rest(self.q, self.qd)
+            return self._sliding_direction(
+                self.surface.task_jacobian(self.model.forward_kinematics(self.q)), velocity, np.zeros(0)
+            )
         motion_velocity = self.motion_velocity(self.q, self.qd)
         speed = float(np.linalg.norm(motion_velocity))
         if speed == 0.0 or not self._has_friction:

@@ -86,6 +86,7 @@ class Semicircle(ConstraintSurface):
     """
 
     dimension = 2
+    position_dimension = 2
     constraint_count = 1
 
     def __init__(self, radius: float):
