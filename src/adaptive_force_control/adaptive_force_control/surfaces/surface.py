@@ -9,6 +9,9 @@ import numpy as np
 
 from adaptive_force_control import small_linalg
 
+#: a contact point speed below this fraction of |J_x^-1 [0; slip]| counts as pure rotation
+PURE_ROTATION_TOLERANCE = 1e-12
+
 
 def normal_component(normals: np.ndarray, force: np.ndarray) -> np.ndarray:
     """lambda = (D D^T)^-1 D F: the normal part of (3) for constraint normals D (rows).
@@ -22,11 +25,15 @@ class ConstraintSurface(ABC):
     """m independent rigid hypersurfaces in an n-dimensional task space.
 
     The task coordinates (4) are r = [r_f; r_p] with r_f = Phi(x) (m entries, zero on the
-    surface) and r_p = Psi(x) (n - m motion coordinates along it).
+    surface) and r_p = Psi(x) (n - m motion coordinates along it). The end-effector
+    coordinates are x = [p; theta]: the tool point's position p (``position_dimension``
+    entries) and tool-orientation coordinates theta (the rest, possibly none).
     """
 
     #: dimension n of the end-effector coordinates x
     dimension: int
+    #: number of entries of x that are the tool point's position (2 planar, 3 spatial)
+    position_dimension: int
     #: number of constraints m
     constraint_count: int
 
@@ -60,9 +67,12 @@ class ConstraintSurface(ABC):
 
         ``slip`` is the sliding direction in motion coordinates (a unit vector, or zero
         when the end effector does not slide). Coulomb friction on the environment acts
-        along the end-effector velocity with magnitude mu_i |lambda_i|. As in (3) this is
+        along the contact point's velocity with magnitude mu_i |lambda_i|. As in (3) this is
         written linear in lambda for pressing contact (lambda < 0, so |lambda| = -lambda):
-        each column is minus the unit Cartesian sliding direction.
+        each column is minus the unit Cartesian sliding direction of the contact point, the
+        position part of J_x^-1 [0; slip], with zero orientation rows. W is zero when the
+        end effector does not slide, or only turns (the position part vanishes), so Y_mu of
+        (16) stays linear in one mu per constraint.
         """
         slip = np.asarray(slip, dtype=float)
         directions = np.zeros((self.dimension, self.constraint_count))
@@ -70,7 +80,11 @@ class ConstraintSurface(ABC):
             return directions
         m = self.constraint_count
         velocity_direction = small_linalg.solve(self.task_jacobian(x), np.concatenate([np.zeros(m), slip]))
-        directions[:] = -(velocity_direction / np.linalg.norm(velocity_direction))[:, None]
+        sliding = velocity_direction[: self.position_dimension]
+        sliding_speed = float(np.linalg.norm(sliding))
+        if sliding_speed <= PURE_ROTATION_TOLERANCE * float(np.linalg.norm(velocity_direction)):
+            return directions
+        directions[: self.position_dimension] = -(sliding / sliding_speed)[:, None]
         return directions
 
     def normal_force(self, x: np.ndarray, force: np.ndarray) -> np.ndarray:
@@ -86,6 +100,7 @@ class Semicircle(ConstraintSurface):
     """
 
     dimension = 2
+    position_dimension = 2
     constraint_count = 1
 
     def __init__(self, radius: float):
