@@ -9,9 +9,6 @@ import numpy as np
 
 from adaptive_force_control import small_linalg
 
-#: a contact point speed below this fraction of |J_x^-1 [0; slip]| counts as pure rotation
-PURE_ROTATION_TOLERANCE = 1e-12
-
 
 def normal_component(normals: np.ndarray, force: np.ndarray) -> np.ndarray:
     """lambda = (D D^T)^-1 D F: the normal part of (3) for constraint normals D (rows).
@@ -71,8 +68,9 @@ class ConstraintSurface(ABC):
         written linear in lambda for pressing contact (lambda < 0, so |lambda| = -lambda):
         each column is minus the unit Cartesian sliding direction of the contact point, the
         position part of J_x^-1 [0; slip], with zero orientation rows. W is zero when the
-        end effector does not slide, or only turns (the position part vanishes), so Y_mu of
-        (16) stays linear in one mu per constraint.
+        end effector does not slide, or only turns (the position part vanishes: exactly, since
+        r_f and the position motion coordinates do not depend on theta), so Y_mu of (16)
+        stays linear in one mu per constraint.
         """
         slip = np.asarray(slip, dtype=float)
         directions = np.zeros((self.dimension, self.constraint_count))
@@ -82,7 +80,7 @@ class ConstraintSurface(ABC):
         velocity_direction = small_linalg.solve(self.task_jacobian(x), np.concatenate([np.zeros(m), slip]))
         sliding = velocity_direction[: self.position_dimension]
         sliding_speed = float(np.linalg.norm(sliding))
-        if sliding_speed <= PURE_ROTATION_TOLERANCE * float(np.linalg.norm(velocity_direction)):
+        if sliding_speed == 0.0:
             return directions
         directions[: self.position_dimension] = -(sliding / sliding_speed)[:, None]
         return directions
