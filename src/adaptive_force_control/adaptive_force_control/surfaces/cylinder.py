@@ -32,7 +32,7 @@ class Cylinder(SpatialSurface):
     ):
         self.radius = positive_length(radius, "radius")
         frame = orthonormal_frame(axis_direction, reference_direction, ("axis_direction", "reference_direction"))
-        super().__init__(axis_point, frame, orientation_count)
+        super().__init__(axis_point, frame, orientation_count, "axis_point")
 
     def local_coordinates(self, d: np.ndarray) -> np.ndarray:
         height, across_1, across_2 = d.tolist()

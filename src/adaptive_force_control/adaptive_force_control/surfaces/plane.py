@@ -16,9 +16,8 @@ class Plane(SpatialSurface):
     """
 
     def __init__(self, point: np.ndarray, normal: np.ndarray, first_tangent: np.ndarray, orientation_count: int):
-        super().__init__(
-            point, orthonormal_frame(normal, first_tangent, ("normal", "first_tangent")), orientation_count
-        )
+        frame = orthonormal_frame(normal, first_tangent, ("normal", "first_tangent"))
+        super().__init__(point, frame, orientation_count, "point")
 
     @property
     def normal(self) -> np.ndarray:

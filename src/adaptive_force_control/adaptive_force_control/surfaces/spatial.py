@@ -81,8 +81,9 @@ class SpatialSurface(ConstraintSurface):
     position_dimension = 3
     constraint_count = 1
 
-    def __init__(self, origin: np.ndarray, frame: np.ndarray, orientation_count: int):
-        self.origin = finite_vector(origin, "origin")
+    def __init__(self, origin: np.ndarray, frame: np.ndarray, orientation_count: int, origin_name: str):
+        #: o, the local frame's origin in task-frame coordinates
+        self.origin = finite_vector(origin, origin_name)
         #: rows: the local frame's axes in task-frame coordinates
         self.frame = frame
         self.orientation_count = checked_orientation_count(orientation_count)

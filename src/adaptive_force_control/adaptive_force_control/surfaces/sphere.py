@@ -32,9 +32,8 @@ class Sphere(SpatialSurface):
         reference_direction: np.ndarray = (1.0, 0.0, 0.0),
     ):
         self.radius = positive_length(radius, "radius")
-        super().__init__(
-            center, orthonormal_frame(pole, reference_direction, ("pole", "reference_direction")), orientation_count
-        )
+        frame = orthonormal_frame(pole, reference_direction, ("pole", "reference_direction"))
+        super().__init__(center, frame, orientation_count, "center")
 
     def local_coordinates(self, d: np.ndarray) -> np.ndarray:
         height, along_a, along_b = d.tolist()
