@@ -21,12 +21,14 @@ rest and the stick condition is re-tested at every substep.
 With more than one motion coordinate (a spatial arm on a plane, sphere or cylinder: one
 constraint, the contact point sliding in two dimensions, the tool free to turn) friction
 is two-dimensional Coulomb friction, F_t = -mu |lambda| v_t / |v_t|, along the contact
-point's own tangential velocity v_t, re-evaluated at every RK4 stage (its direction turns
-as the point slides). The stick-slip model:
-  - sliding stops when, over a substep, v_t turns by more than 90 degrees or its speed
-    falls below ``stick_speed``: the tangential velocity is then removed (the remaining
-    joint motion, e.g. the tool turning, is kept), without locating the instant inside the
-    substep (an O(h) error in the stopping time, unlike the event of the one-coordinate case);
+point's own tangential velocity v_t. Its direction is held over each substep (taken at the
+substep's start: an O(h) error in the direction where the path curves, which ``substeps``
+reduces; re-evaluating it at every RK4 stage makes the velocity chatter around zero
+instead of stopping). The stick-slip model:
+  - sliding stops when the velocity along the held direction reaches zero, an event
+    located inside the substep as in the one-coordinate case, or when the speed falls
+    below ``stick_speed``: the tangential velocity is then removed (the remaining joint
+    motion, e.g. the tool turning, is kept);
   - while stuck the contact point is held by two more constraint rows (its tangential
     position coordinates do not move) and the static tangential force they need is
     compared with the cone mu |lambda| at every substep;
@@ -37,6 +39,7 @@ as the point slides). The stick-slip model:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -194,8 +197,6 @@ class ConstrainedPlant:
         constraint_rows_dot = surface.task_jacobian_dot(x, xd)[:m] @ jacobian + task_jacobian[:m] @ model.jacobian_dot(
             q, qd
         )
-        if self._spatial_friction:
-            slip = self._sliding_direction(task_jacobian, xd, slip)
         friction = surface.friction_directions(x, slip) * self.friction
         force_directions = task_jacobian[:m].T + friction
         system = np.zeros((n + m, n + m))
@@ -327,7 +328,7 @@ class ConstrainedPlant:
         q, qd, normal = self._rk4(self.q, self.qd, self.slip, h)
         self._check_contact(normal)
         if self._has_friction and float(self.motion_velocity(q, qd) @ self.slip) < 0.0:
-            crossing = self._locate_reversal(h)
+            crossing = self._locate_reversal(h, lambda q, qd: float(self.motion_velocity(q, qd) @ self.slip))
             q, qd, _ = self._rk4(self.q, self.qd, self.slip, crossing)
             q, _ = self._project_position(q)
             qd = np.zeros_like(qd)
@@ -345,27 +346,43 @@ class ConstrainedPlant:
             _, force, normal = self._solve_stuck(self.q, self.qd)
             self._check_contact(normal)
             if self._inside_cone(force, normal):
-                q, qd = self._rk4_stuck(self.q, self.qd, h)
-                self.q, _ = self._project_position(q)
-                self.qd = self._project_velocity(self._holding_rows(self.q, qd)[0], qd)
+                self._hold(h)
                 return
             self.slip = self._release_direction(self.q, self.qd, force)
-        before = self._tangential_direction(self.q, self.qd, self.slip)
+        direction = self._tangential_direction(self.q, self.qd, self.slip)
+
+        def along(q: np.ndarray, qd: np.ndarray) -> float:
+            return float((self.model.jacobian(q) @ qd)[: self.surface.position_dimension] @ direction)
+
         q, qd, normal = self._rk4(self.q, self.qd, self.slip, h)
         self._check_contact(normal)
-        q, rows = self._project_position(q)
-        qd = self._project_velocity(rows, qd)
-        after = (self.model.jacobian(q) @ qd)[: self.surface.position_dimension]
-        speed = float(np.linalg.norm(after))
-        self.q, self.qd = q, qd
-        if speed < self.stick_speed or float(after @ before) <= 0.0:
-            self.qd = self._project_velocity(self._holding_rows(q, qd)[0], qd)
+        if along(q, qd) < 0.0:
+            crossing = self._locate_reversal(h, along)
+            q, qd, _ = self._rk4(self.q, self.qd, self.slip, crossing)
+            self.q, _ = self._project_position(q)
+            self.qd = self._project_velocity(self._holding_rows(self.q, qd)[0], qd)
+            self.reversals.append(start + crossing)
+            self.slip = self._spatial_slip_at_rest(self.q, self.qd)
+            if self._stuck(self.slip):
+                self._hold(h - crossing)
+                return
+            q, qd, _ = self._rk4(self.q, self.qd, self.slip, h - crossing)
+        self.q, rows = self._project_position(q)
+        self.qd = self._project_velocity(rows, qd)
+        velocity = self.model.jacobian(self.q) @ self.qd
+        if float(np.linalg.norm(velocity[: self.surface.position_dimension])) < self.stick_speed:
+            self.qd = self._project_velocity(self._holding_rows(self.q, self.qd)[0], self.qd)
             self.reversals.append(start + h)
             self.slip = self._spatial_slip_at_rest(self.q, self.qd)
         else:
-            self.slip = self._sliding_direction(
-                self.surface.task_jacobian(self.model.forward_kinematics(q)), self.model.jacobian(q) @ qd, self.slip
-            )
+            task_jacobian = self.surface.task_jacobian(self.model.forward_kinematics(self.q))
+            self.slip = self._sliding_direction(task_jacobian, velocity, self.slip)
+
+    def _hold(self, duration: float) -> None:
+        """Advance with the contact point held (stuck) for ``duration``."""
+        q, qd = self._rk4_stuck(self.q, self.qd, duration)
+        self.q, _ = self._project_position(q)
+        self.qd = self._project_velocity(self._holding_rows(self.q, qd)[0], qd)
 
     def _tangential_direction(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> np.ndarray:
         """The contact point's velocity, or (at rest) the Cartesian direction of ``slip``."""
@@ -405,12 +422,12 @@ class ConstrainedPlant:
             qd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v),
         )
 
-    def _locate_reversal(self, h: float) -> float:
-        """Time inside the substep at which the sliding velocity reaches zero (Illinois method)."""
+    def _locate_reversal(self, h: float, speed_along: Callable[[np.ndarray, np.ndarray], float]) -> float:
+        """Time inside the substep at which the sliding velocity, ``speed_along`` the slip, reaches zero (Illinois)."""
 
         def along_slip(duration: float) -> float:
             q, qd, _ = self._rk4(self.q, self.qd, self.slip, duration)
-            return float(self.motion_velocity(q, qd) @ self.slip)
+            return speed_along(q, qd)
 
         a, b = 0.0, h
         fa, fb = along_slip(a), along_slip(b)
