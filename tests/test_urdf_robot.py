@@ -359,6 +359,10 @@ def test_construction_errors():
         UrdfRobot(urdf, "tool0", locked_joints={"wrist_9_joint": 0.0})
     with pytest.raises(ValueError, match="payload link 'gripper'"):
         UrdfRobot(urdf, "tool0", payload=Payload("gripper", 1.0))
+    with pytest.raises(ValueError, match="orientation_reference must be a 3x3 rotation"):
+        UrdfRobot(urdf, "tool0", orientation_reference=np.diag([1.0, 1.0, -1.0]))
+    with pytest.raises(ValueError, match="ik_seed needs 6 entries"):
+        UrdfRobot(urdf, "tool0", ik_seed=np.zeros(7))
 
 
 # --------------------------------------------------------------------- the SCARA twin of eq. (40)

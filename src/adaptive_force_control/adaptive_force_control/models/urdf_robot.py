@@ -28,7 +28,7 @@ ELBOW_BRANCHES = ("up", "down")
 SEED_BRANCH = "seed"
 IK_TOLERANCE = 1e-12
 IK_ITERATIONS = 200
-IK_DAMPING = 1e-6
+IK_DAMPING = 1e-3
 IK_MAX_STEP = 0.5
 KNOWN_REST_TOLERANCE = 1e-12
 
@@ -42,7 +42,14 @@ def _wrap_angle(angle: np.ndarray) -> np.ndarray:
 
 
 class JointSpaceDynamics:
-    """M(q), C(q, qd), g(q) of (1) for a pinocchio model, linear in beta = T pi (Property 3)."""
+    """M(q), C(q, qd), g(q) of (1) for a pinocchio model, linear in beta = T pi (Property 3).
+
+    Each ``parameters`` entry adds rows to T: a link (or joint) name its 10 parameters, "*" all of
+    them, or a linear combination such as "link1.Izz + 0.1296*link2.m + link2.Izz". With P = pinv(T),
+    Y_beta = Y_pi P, and the part of pi that T does not see, (I - P T) pi_nominal, is one more
+    parameter "known_rest" of value 1 with column Y_pi (I - P T) pi_nominal, left out when that
+    column vanishes. ``payload`` is added to the inertia of the joint that carries ``payload.link``.
+    """
 
     def __init__(self, model: pin.Model, parameters: Sequence[str] | None = None, payload: Payload | None = None):
         self.model = pin.Model(model)
@@ -54,12 +61,11 @@ class JointSpaceDynamics:
         self.free_data = self.free_model.createData()
         self.dof = self.model.nv
         self._zero = np.zeros(self.dof)
-        self.physical_names, self._aliases = self._physical_names()
+        self.physical_names, self._blocks, self._singles = self._physical_names()
         self.physical_parameters = np.concatenate(
             [self.model.inertias[joint].toDynamicParameters() for joint in range(1, self.model.njoints)]
         )
         rows, names = self._parameter_rows([ALL_PARAMETERS] if parameters is None else list(parameters))
-        self._beta_of_pi = rows
         pseudo_inverse = np.linalg.pinv(rows)
         rest = self.physical_parameters - pseudo_inverse @ (rows @ self.physical_parameters)
         mapping = pseudo_inverse
@@ -87,10 +93,11 @@ class JointSpaceDynamics:
             raise ValueError(f"payload link {payload.link!r} is fixed to the world: it adds no dynamics")
         self.model.inertias[joint] = self.model.inertias[joint] + frame.placement.act(body)
 
-    def _physical_names(self) -> tuple[list[str], dict[str, list[int]]]:
-        """Names "<child link>.<suffix>" of pi, and every accepted name (link, joint, or single) -> indices of pi."""
+    def _physical_names(self) -> tuple[list[str], dict[str, list[int]], dict[str, int]]:
+        """Names "<child link>.<suffix>" of pi; link or joint name -> its 10 indices; "<link|joint>.<suffix>" -> one."""
         names: list[str] = []
-        aliases: dict[str, list[int]] = {}
+        blocks: dict[str, list[int]] = {}
+        singles: dict[str, int] = {}
         for joint in range(1, self.model.njoints):
             joint_name = self.model.names[joint]
             joint_frame = self.model.getFrameId(joint_name, pin.JOINT)
@@ -102,11 +109,11 @@ class JointSpaceDynamics:
             first = len(names)
             names += [f"{link}.{suffix}" for suffix in PARAMETER_SUFFIXES]
             indices = list(range(first, first + len(PARAMETER_SUFFIXES)))
-            for prefix in dict.fromkeys((link, joint_name)):
-                aliases[prefix] = indices
+            for prefix in (link, joint_name):
+                blocks[prefix] = indices
                 for suffix, index in zip(PARAMETER_SUFFIXES, indices, strict=True):
-                    aliases[f"{prefix}.{suffix}"] = [index]
-        return names, aliases
+                    singles[f"{prefix}.{suffix}"] = index
+        return names, blocks, singles
 
     def _parameter_rows(self, entries: list[str]) -> tuple[np.ndarray, list[str]]:
         """Rows T of beta = T pi and the name of each beta_i, from the ``parameters`` entries."""
@@ -118,8 +125,8 @@ class JointSpaceDynamics:
             if text == ALL_PARAMETERS:
                 rows += list(np.eye(count))
                 names += self.physical_names
-            elif text in self._aliases and "." not in text:
-                for index in self._aliases[text]:
+            elif text in self._blocks:
+                for index in self._blocks[text]:
                     rows.append(np.eye(count)[index])
                     names.append(self.physical_names[index])
             else:
@@ -144,14 +151,14 @@ class JointSpaceDynamics:
                     f"[number*]<link>.<{'|'.join(PARAMETER_SUFFIXES)}> terms"
                 )
             name = term["name"]
-            if name not in self._aliases:
+            if name not in self._singles:
                 raise ValueError(
                     f"parameter entry {text!r} names {name!r}, which the robot does not have; valid names: "
                     + ", ".join(self.physical_names)
                 )
             sign = -1.0 if term["sign"] == "-" else 1.0
             coefficient = float(term["coefficient"]) if term["coefficient"] else 1.0
-            row[self._aliases[name][0]] += sign * coefficient
+            row[self._singles[name]] += sign * coefficient
             position = term.end()
         return row
 
@@ -159,7 +166,7 @@ class JointSpaceDynamics:
         """Whether Y_pi rest is zero on random states, relative to |Y_pi| |pi| (then known_rest is left out)."""
         rng = np.random.default_rng(0)
         for _ in range(4):
-            q = pin.randomConfiguration(self.model, -np.pi * np.ones(self.model.nq), np.pi * np.ones(self.model.nq))
+            q = pin.normalize(self.model, rng.uniform(-np.pi, np.pi, self.model.nq))
             qd, a, w = rng.normal(size=(3, self.dof))
             y = self.physical_regressor(q, qd, a, w, True)
             scale = np.linalg.norm(y) * np.linalg.norm(self.physical_parameters)
@@ -246,8 +253,9 @@ class UrdfRobot(RobotModel):
     ``coordinates`` "planar" (2 joints): x = (x, y) of the tool origin in the world frame.
     "pose" (6 joints): x = [p; theta], p the tool origin, theta the roll-pitch-yaw angles
     (pinocchio's convention, R = Rz Ry Rx) of R_ref^T R_tool, R_ref = ``orientation_reference``.
-    ``locked_joints`` fix joints at the given positions (e.g. a gripper's fingers, or one joint of a
-    7-joint arm). ``parameters`` chooses beta, see JointSpaceDynamics.
+    R_ref defaults to the identity. ``locked_joints`` fix joints at the given positions (e.g. a
+    gripper's fingers, or one joint of a 7-joint arm). ``gravity`` is the world-frame gravity vector.
+    ``parameters`` and ``payload`` choose beta, see JointSpaceDynamics.
     """
 
     def __init__(
@@ -282,7 +290,11 @@ class UrdfRobot(RobotModel):
         self.nominal_parameters = self.dynamics.nominal_parameters
         self.estimated_by_default = self.dynamics.estimated_by_default
         reference = np.eye(3) if orientation_reference is None else np.asarray(orientation_reference, dtype=float)
-        if reference.shape != (3, 3) or not np.allclose(reference.T @ reference, np.eye(3), atol=1e-9):
+        if (
+            reference.shape != (3, 3)
+            or not np.allclose(reference.T @ reference, np.eye(3), atol=1e-9)
+            or np.linalg.det(reference) < 0.0
+        ):
             raise ValueError("orientation_reference must be a 3x3 rotation matrix")
         self.orientation_reference = reference
         self._reference_transposed = np.ascontiguousarray(reference.T)
@@ -292,8 +304,8 @@ class UrdfRobot(RobotModel):
 
     # ------------------------------------------------------------------ kinematics
     def _tool_placement(self, q: np.ndarray) -> pin.SE3:
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.tool_frame]
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.tool_frame)
 
     def _angles(self, rotation: np.ndarray) -> np.ndarray:
         """theta: roll-pitch-yaw of R_ref^T R_tool."""
