@@ -327,8 +327,11 @@ def test_parameter_entries_by_link_joint_and_combination(ur5):
     by_joint = UrdfRobot(urdf, "tool0", parameters=["elbow_joint", "0.5*wrist_1_joint.Izz - 0.2*wrist_2_joint.mx"])
     np.testing.assert_array_equal(by_link.nominal_parameters, by_joint.nominal_parameters)
     assert by_link.parameter_count == 12 and by_link.parameter_names[:2] == ("forearm_link.m", "forearm_link.mx")
-    pi = {name: value for name, value in zip(ur5.parameter_names, ur5.nominal_parameters, strict=True)}
-    assert by_link.nominal_parameters[10] == pytest.approx(0.5 * pi["wrist_1_link.Izz"] - 0.2 * pi["wrist_2_link.mx"])
+    model = reference_model(UR5)
+    wrist_1, wrist_2 = (model.inertias[model.getJointId(f"wrist_{i}_joint")].toDynamicParameters() for i in (1, 2))
+    np.testing.assert_array_equal(by_link.nominal_parameters[:10], model.inertias[3].toDynamicParameters())
+    assert by_link.nominal_parameters[10] == pytest.approx(0.5 * wrist_1[9] - 0.2 * wrist_2[1], rel=1e-15)
+    assert by_link.parameter_names[-1] == KNOWN_REST and by_link.nominal_parameters[-1] == 1.0
     assert ur5.parameter_count == 60 and KNOWN_REST not in ur5.parameter_names and ur5.estimated_by_default.all()
 
 
