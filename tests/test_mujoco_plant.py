@@ -257,3 +257,47 @@ def test_constructor_refuses_inconsistent_settings(ur5):
         MujocoPlant(tool_frame=TOOL, **{**options, "plane_normal": (0.0, 0.0, 0.0)})
     with pytest.raises(ValueError, match="position must hold 6"):
         MujocoPlant(tool_frame=TOOL, **{**options, "position": np.zeros(5)})
+
+
+@pytest.mark.skipif(not PANDA_URDF.exists(), reason="the Panda URDF is not installed")
+def test_locked_joints_match_pinocchios_reduced_model():
+    """The Panda with joint 7 and both fingers (one mimics the other) locked: pin.buildReducedModel's M and bias."""
+    full = pin.buildModelFromUrdf(str(PANDA_URDF))
+    locked = {"panda_joint7": 0.4, "panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+    plant = MujocoPlant(
+        description=PANDA_URDF.read_text(),
+        tool_frame="panda_hand",
+        plane_point=(0.0, 0.0, -10.0),
+        plane_normal=(0.0, 0.0, 1.0),
+        friction=0.3,
+        sample_time=SAMPLE_TIME,
+        position=np.zeros(6),
+        velocity=np.zeros(6),
+        locked_joints=locked,
+    )
+    reference = pin.neutral(full)
+    for name, value in locked.items():
+        reference[full.joints[full.getJointId(name)].idx_q] = value
+    model = pin.buildReducedModel(full, [full.getJointId(name) for name in locked], reference)
+    data = model.createData()
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q, qd = rng.uniform(-2.0, 2.0, 6), rng.uniform(-1.0, 1.0, 6)
+        plant.data.qpos[:], plant.data.qvel[:] = q, qd
+        mujoco.mj_forward(plant.model, plant.data)
+        mj_mass = np.zeros((6, 6))
+        mujoco.mj_fullM(plant.model, plant.data, mj_mass)
+        assert np.abs(mj_mass - pin.crba(model, data, q)).max() < 1e-10
+        assert np.abs(plant.data.qfrc_bias - pin.rnea(model, data, q, qd, np.zeros(6))).max() < 1e-10
+    with pytest.raises(ValueError, match="coupled"):
+        MujocoPlant(
+            description=PANDA_URDF.read_text(),
+            tool_frame="panda_hand",
+            plane_point=(0.0, 0.0, -10.0),
+            plane_normal=(0.0, 0.0, 1.0),
+            friction=0.3,
+            sample_time=SAMPLE_TIME,
+            position=np.zeros(6),
+            velocity=np.zeros(6),
+            locked_joints={"panda_joint7": 0.0, "panda_finger_joint1": 0.02},
+        )

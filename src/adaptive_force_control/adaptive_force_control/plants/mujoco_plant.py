@@ -83,6 +83,17 @@ def _quat_z_to(direction: np.ndarray) -> np.ndarray:
     return quat
 
 
+def _drop_mimic_constraints(spec: mujoco.MjSpec, locked: set[str]) -> None:
+    """Remove the joint couplings (URDF <mimic>) among locked joints; refuse one tying a locked to a free joint."""
+    for equality in list(spec.equalities):
+        coupled = {equality.name1, equality.name2} - {""}
+        if equality.type != mujoco.mjtEq.mjEQ_JOINT or not coupled & locked:
+            continue
+        if not coupled <= locked:
+            raise ValueError(f"joints {sorted(coupled)} are coupled (URDF <mimic>): lock all of them or none")
+        spec.delete(equality)
+
+
 def _lock_joint(spec: mujoco.MjSpec, name: str, value: float) -> None:
     """Replace a hinge or slide joint by the fixed pose it has at ``value`` (rad or m)."""
     joint = spec.joint(name)
@@ -187,7 +198,9 @@ class MujocoPlant:
         self.max_lost_contact_steps = int(max_lost_contact_steps)
 
         spec = mujoco.MjSpec.from_string(urdf_for_mujoco(description))
-        for name, value in (locked_joints or {}).items():
+        locked_joints = dict(locked_joints or {})
+        _drop_mimic_constraints(spec, set(locked_joints))
+        for name, value in locked_joints.items():
             _lock_joint(spec, name, float(value))
         tool_body = spec.body(tool_frame)
         if tool_body is None:
