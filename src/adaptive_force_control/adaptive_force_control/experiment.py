@@ -91,10 +91,11 @@ def stderr_progress(label: str) -> ProgressCallback:
 
 def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResult:
     """Simulate the scenario; a plant fault ends the run early and is recorded, not raised."""
-    model = build_model(scenario.plant)
+    model = build_model(scenario.plant)  # the true robot (with the plant's payload, if any)
     surface = build_surface(scenario.plant)
     plant = build_plant(scenario.plant, model, surface)
-    supervised = build_supervised_controller(scenario.controller, model, surface)
+    controller_model = build_model(scenario.controller)  # what the controller knows of it
+    supervised = build_supervised_controller(scenario.controller, controller_model, surface)
     trajectory = build_trajectory(scenario.trajectory)
     sensing = LockstepSensing(
         build_sensing(scenario.plant, model, surface),

@@ -12,7 +12,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,14 +29,38 @@ from adaptive_force_control.control.input_validation import InputLimits
 from adaptive_force_control.control.safety import SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction
 from adaptive_force_control.control.supervised_control import SupervisedController
 from adaptive_force_control.control.task_space import task_inertia, task_kinematics
+from adaptive_force_control.model_builders import (
+    PARAMETER_SOURCES,
+    PLANT_ENGINES,
+    ROBOT_MODELS,
+    SURFACE_TYPES,
+    build_model,
+    build_surface,
+    initial_estimates,
+    locked_joints,
+    payload,
+    robot_description,
+    true_parameters,
+)
 from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.models.scara import ELBOW_BRANCHES, ScaraRobot
+from adaptive_force_control.models.scara import ELBOW_BRANCHES
 from adaptive_force_control.parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
+from adaptive_force_control.plants.mujoco_settings import (
+    DEFAULT_MAX_LOST_CONTACT_STEPS,
+    DEFAULT_PROBE_RADIUS,
+    DEFAULT_SOLIMP,
+    DEFAULT_SOLREF,
+    DEFAULT_SOLREFFRICTION,
+    DEFAULT_TIMESTEP,
+)
 from adaptive_force_control.plants.rigid_plant import ConstrainedPlant, state_on_surface
 from adaptive_force_control.sensing.sensor_chain import SensorChain, settings_from_parameters
 from adaptive_force_control.sensing.sensor_schedule import COMMAND_LOSS_ACTIONS
-from adaptive_force_control.surfaces.surface import ConstraintSurface, Semicircle
+from adaptive_force_control.surfaces.surface import ConstraintSurface
 from adaptive_force_control.trajectories.trajectory import Harmonics, TaskTrajectory
+
+if TYPE_CHECKING:
+    from adaptive_force_control.plants.mujoco_plant import MujocoPlant
 
 PLANT_NODE = "plant_sim"
 TRAJECTORY_NODE = "trajectory"
@@ -50,11 +74,45 @@ SHARED_SCHEMA: dict[str, Spec] = {
     "use_sim_time": Spec("bool", False, doc="ROS 2: follow /clock (set by the run script for simulated runs)"),
     "sample_time": Spec("float", 0.005, minimum=1e-9, doc="controller and sensor sample time T (s)"),
     "joints": Spec("str[]", ["joint1", "joint2"], doc="joint names, in the order of the command array"),
-    "robot.model": Spec("str", "scara", choices=("scara",)),
-    "robot.link_lengths": Spec("float[]", [0.36, 0.24], minimum=1e-6, doc="l1, l2 (m)"),
-    "robot.base_position": Spec("float[]", [-0.5, 0.0], doc="robot base in the task frame (m); (-d, 0) in (40)"),
-    "surface.type": Spec("str", "semicircle", choices=("semicircle",)),
-    "surface.radius": Spec("float", _R, minimum=1e-6, doc="R of (41) (m)"),
+    "robot.model": Spec(
+        "str", "scara", choices=ROBOT_MODELS, doc="scara: the analytic SCARA of (40); urdf: a URDF through pinocchio"
+    ),
+    "robot.link_lengths": Spec("float[]", [0.36, 0.24], minimum=1e-6, doc="scara: l1, l2 (m)"),
+    "robot.base_position": Spec("float[]", [-0.5, 0.0], doc="scara: base in the task frame (m); (-d, 0) in (40)"),
+    "robot_description": Spec(
+        "str", "", doc="urdf: the URDF text (as ros2_control's robot_description); empty: robot.description_file"
+    ),
+    "robot.description_file": Spec(
+        "str", "", doc="urdf: URDF file path or package://<package>/<path>, read when robot_description is empty"
+    ),
+    "robot.tool_frame": Spec("str", "tool0", doc="urdf: the frame whose origin is the tool (contact) point"),
+    "robot.coordinates": Spec(
+        "str",
+        "pose",
+        choices=("pose", "planar"),
+        doc="urdf: x = [tool position; roll-pitch-yaw from robot.orientation_reference] (6 joints), or the "
+        "tool's (x, y) (2 joints); other joint counts are refused (lock joints to get there)",
+    ),
+    "robot.parameters": Spec(
+        "str[]",
+        ["*"],
+        doc="urdf: beta: link names (their 10 inertial parameters), '*' (all) or combinations such as "
+        "'0.36*link2.mx'; whatever they leave out is one known parameter, known_rest = 1 (docs/robots.md)",
+    ),
+    "robot.locked_joints": Spec("str", "", doc="urdf: joints held fixed, 'name=value, name=value' (rad or m)"),
+    "robot.orientation_reference": Spec(
+        "float[]", [0.0, 0.0, 0.0], doc="urdf pose: roll, pitch, yaw (rad) of the tool orientation where theta = 0"
+    ),
+    "robot.gravity": Spec("float[]", [0.0, 0.0, -9.81], doc="urdf: gravity in the URDF's world frame (m/s^2)"),
+    "surface.type": Spec("str", "semicircle", choices=SURFACE_TYPES),
+    "surface.radius": Spec("float", _R, minimum=1e-6, doc="R of (41), or of the sphere or cylinder (m)"),
+    "surface.point": Spec("float[]", [0.0, 0.0, 0.0], doc="plane: a point o on it (m)"),
+    "surface.normal": Spec("float[]", [0.0, 0.0, 1.0], doc="plane: normal n, towards the free side"),
+    "surface.tangent": Spec(
+        "float[]", [1.0, 0.0, 0.0], doc="plane: first tangent t1; sphere, cylinder: the reference direction"
+    ),
+    "surface.center": Spec("float[]", [0.0, 0.0, 0.0], doc="sphere: centre; cylinder: a point on the axis (m)"),
+    "surface.axis": Spec("float[]", [0.0, 0.0, 1.0], doc="sphere: pole; cylinder: axis direction"),
     "task.constraint_coordinates": Spec("str[]", ["r_f"], doc="names of r_f entries"),
     "task.motion_coordinates": Spec("str[]", ["r_p"], doc="names of r_p entries"),
     "task.frame_id": Spec("str", "task", doc="name of the task frame (a wrench in it is F on the surface)"),
@@ -63,7 +121,32 @@ SHARED_SCHEMA: dict[str, Spec] = {
 }
 
 PLANT_SCHEMA: dict[str, Spec] = {
-    "parameters": Spec("float[]", [0.363, 0.353, 3.694], doc="true beta"),
+    "parameters": Spec("float[]", [0.363, 0.353, 3.694], doc="true beta (parameters_source = list)"),
+    "parameters_source": Spec(
+        "str", "list", choices=PARAMETER_SOURCES, doc="true beta from parameters, or (urdf) the URDF's with the payload"
+    ),
+    "engine": Spec(
+        "str", "rigid", choices=PLANT_ENGINES, doc="rigid: the rigid sampled-data plant; mujoco: MuJoCo (urdf, plane)"
+    ),
+    "payload.link": Spec("str", "", doc="urdf: link carrying a payload the controller does not know; empty: none"),
+    "payload.mass": Spec("float", 0.0, minimum=0.0, doc="payload mass (kg)"),
+    "payload.center_of_mass": Spec("float[]", [0.0, 0.0, 0.0], doc="payload centre of mass in the link frame (m)"),
+    "payload.inertia": Spec(
+        "float[]", [0.0] * 6, doc="payload ixx, ixy, ixz, iyy, iyz, izz about its centre of mass (kg m^2)"
+    ),
+    "initial_joint_guess": Spec(
+        "float[]", [0.0], doc="urdf pose (elbow = seed): joint angles the inverse kinematics starts from"
+    ),
+    "mujoco.timestep": Spec("float", DEFAULT_TIMESTEP, minimum=1e-9, doc="mujoco: physics step (s), divides T"),
+    "mujoco.probe_radius": Spec("float", DEFAULT_PROBE_RADIUS, minimum=1e-9, doc="mujoco: probe sphere radius (m)"),
+    "mujoco.solref": Spec(
+        "float[]", list(DEFAULT_SOLREF), doc="mujoco: normal contact solref (time constant, damping)"
+    ),
+    "mujoco.solreffriction": Spec("float[]", list(DEFAULT_SOLREFFRICTION), doc="mujoco: friction rows' solref"),
+    "mujoco.solimp": Spec("float[]", list(DEFAULT_SOLIMP), doc="mujoco: contact solimp"),
+    "mujoco.max_lost_contact_steps": Spec(
+        "int", DEFAULT_MAX_LOST_CONTACT_STEPS, minimum=0, doc="mujoco: physics steps without contact before a fault"
+    ),
     "friction": Spec("float[]", [0.2], minimum=0.0, doc="true Coulomb friction coefficient mu"),
     "substeps": Spec("int", 1, minimum=1, doc="RK4 substeps per sample (1 is converged at T = 5 ms; see benchmark)"),
     "initial_motion": Spec("float[]", [2.0 * _PAPER_MOTION], doc="r_p(0) (m)"),
@@ -71,8 +154,9 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "elbow": Spec(
         "str",
         "up",
-        choices=ELBOW_BRANCHES,
-        doc="inverse-kinematics branch: up = elbow above the base-to-tool line (q2 < 0)",
+        choices=(*ELBOW_BRANCHES, "seed"),
+        doc="inverse-kinematics branch: up = elbow above the base-to-tool line (q2 < 0); seed: from "
+        "initial_joint_guess (urdf pose)",
     ),
     "initial_normal_force": Spec("float[]", [0.0], doc="preload lambda held by the torque before t = 0 (N)"),
     "unilateral_contact": Spec("bool", True, doc="stop the run if the surface would have to pull"),
@@ -156,7 +240,10 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     "tracking_gain": Spec("float[]", [500.0, 500.0], minimum=0.0, doc="K_s (diagonal)"),
     "parameter_adaptation_gain": Spec("float[]", [150.0, 150.0, 150.0], minimum=0.0, doc="Gamma_beta"),
     "friction_adaptation_gain": Spec("float[]", [5.0], minimum=0.0, doc="Gamma_mu"),
-    "initial_parameters": Spec("float[]", [0.18, 0.18, 1.8], doc="beta_hat(0)"),
+    "initial_parameters": Spec("float[]", [0.18, 0.18, 1.8], doc="beta_hat(0) (initial_parameters_source = list)"),
+    "initial_parameters_source": Spec(
+        "str", "list", choices=PARAMETER_SOURCES, doc="beta_hat(0) from initial_parameters, or (urdf) the URDF's own"
+    ),
     "estimated_parameters": Spec("bool[]", [True, True, True], doc="beta_E mask; the others are known (beta_R)"),
     "initial_friction": Spec("float[]", [0.0], doc="mu_hat(0)"),
     "parameter_lower_bound": Spec(
@@ -327,14 +414,6 @@ class Scenario:
         return self.experiment["duration"]
 
 
-def build_model(params: dict[str, Any]) -> RobotModel:
-    return ScaraRobot(tuple(params["robot.link_lengths"]), tuple(params["robot.base_position"]))
-
-
-def build_surface(params: dict[str, Any]) -> ConstraintSurface:
-    return Semicircle(params["surface.radius"])
-
-
 def build_trajectory(params: dict[str, Any]) -> TaskTrajectory:
     def harmonics(group: str, names: list[str]) -> tuple[Harmonics, ...]:
         return tuple(
@@ -353,22 +432,49 @@ def build_trajectory(params: dict[str, Any]) -> TaskTrajectory:
     )
 
 
-def build_plant(params: dict[str, Any], model: RobotModel, surface: ConstraintSurface) -> ConstrainedPlant:
+def build_plant(
+    params: dict[str, Any], model: RobotModel, surface: ConstraintSurface
+) -> ConstrainedPlant | MujocoPlant:
+    """The plant of ``engine``, on the surface at r_p(0) with the preload's torque (and gravity) held."""
     q0, qd0 = state_on_surface(
         model, surface, np.array(params["initial_motion"]), np.array(params["initial_motion_velocity"]), params["elbow"]
     )
     kin = task_kinematics(model, surface, q0, qd0)
     preload = np.concatenate([params["initial_normal_force"], np.zeros(surface.motion_count)])
+    hold = kin.joint_task_jacobian.T @ preload + model.gravity(q0, true_parameters(params, model))
+    if params["engine"] == "mujoco":
+        from adaptive_force_control.plants.mujoco_plant import MujocoPlant
+
+        return MujocoPlant(
+            description=robot_description(params),
+            tool_frame=params["robot.tool_frame"],
+            plane_point=surface.origin,
+            plane_normal=surface.normal,
+            friction=params["friction"][0],
+            sample_time=params["sample_time"],
+            position=q0,
+            velocity=qd0,
+            initial_torque=hold,
+            payload=payload(params),
+            locked_joints=locked_joints(params["robot.locked_joints"]),
+            gravity=params["robot.gravity"],
+            timestep=params["mujoco.timestep"],
+            probe_radius=params["mujoco.probe_radius"],
+            solref=params["mujoco.solref"],
+            solreffriction=params["mujoco.solreffriction"],
+            solimp=params["mujoco.solimp"],
+            max_lost_contact_steps=params["mujoco.max_lost_contact_steps"],
+        )
     return ConstrainedPlant(
         model,
         surface,
-        np.array(params["parameters"]),
+        true_parameters(params, model),
         np.array(params["friction"]),
         params["sample_time"],
         params["substeps"],
         q0,
         qd0,
-        initial_torque=kin.joint_task_jacobian.T @ preload,
+        initial_torque=hold,
         unilateral=params["unilateral_contact"],
         min_singular_value=params["min_jacobian_singular_value"],
     )
@@ -376,7 +482,7 @@ def build_plant(params: dict[str, Any], model: RobotModel, surface: ConstraintSu
 
 def build_sensing(params: dict[str, Any], model: RobotModel, surface: ConstraintSurface) -> SensorChain:
     """The plant's sensor chain (an exact pass-through with the default, all-off, settings)."""
-    return SensorChain(settings_from_parameters(params), model.dof, surface.dimension)
+    return SensorChain(settings_from_parameters(params), model.dof, model.position_dimension)
 
 
 def build_gains(params: dict[str, Any]) -> ControllerGains:
@@ -470,7 +576,7 @@ def build_controller(
         surface,
         gains,
         params["sample_time"],
-        np.array(params["initial_parameters"]),
+        initial_estimates(params, model),
         np.array(friction),
         estimated_parameters=np.array(params["estimated_parameters"]),
         friction_compensation=compensation,
@@ -511,8 +617,16 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
     """Consistency checks one node can make on its own parameters (list lengths, names)."""
     model, surface = build_model(params), build_surface(params)
     n, m, k = model.dof, surface.constraint_count, model.parameter_count
-    _check_lengths(node, params, {"robot.link_lengths": 2, "robot.base_position": surface.dimension, "joints": n})
+    if n != surface.dimension or model.position_dimension != surface.position_dimension:
+        raise ConfigError(
+            f"{node}.surface.type: the robot has {n} end-effector coordinates ({model.position_dimension} of position) "
+            f"and a {params['surface.type']} here has {surface.dimension} ({surface.position_dimension} of position)"
+        )
+    _check_lengths(node, params, {"joints": n})
     _check_lengths(node, params, {"task.constraint_coordinates": m, "task.motion_coordinates": n - m})
+    for source in ("parameters_source", "initial_parameters_source"):
+        if params.get(source) == "description" and params["robot.model"] != "urdf":
+            raise ConfigError(f"{node}.{source}: 'description' needs robot.model urdf (the SCARA has no URDF)")
     if len(set(params["joints"])) != n:
         raise ConfigError(f"{node}.joints: joint names must be distinct, got {params['joints']}")
     if node == PLANT_NODE:
@@ -520,16 +634,23 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
             node,
             params,
             {
-                "parameters": k,
+                **({"parameters": k} if params["parameters_source"] == "list" else {}),
                 "friction": m,
                 "initial_motion": n - m,
                 "initial_motion_velocity": n - m,
                 "initial_normal_force": m,
                 "effort_limits": n,
                 "sensing.position_bias": n,
-                "sensing.force_bias": surface.dimension,
+                "sensing.force_bias": model.position_dimension,
             },
         )
+        if params["elbow"] == "seed":
+            _check_lengths(node, params, {"initial_joint_guess": n})
+        if params["engine"] == "mujoco" and (params["robot.model"] != "urdf" or params["surface.type"] != "plane"):
+            raise ConfigError(
+                f"{node}.engine: mujoco simulates a URDF robot on a plane (robot.model urdf, "
+                f"surface.type plane), got {params['robot.model']} on a {params['surface.type']}"
+            )
         for name in ("sensing.joint_state_drop", "sensing.wrench_drop"):
             if not params[name] < 1.0:
                 raise ConfigError(
@@ -565,7 +686,7 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 "tracking_gain": n,
                 "parameter_adaptation_gain": k,
                 "friction_adaptation_gain": m,
-                "initial_parameters": k,
+                **({"initial_parameters": k} if params["initial_parameters_source"] == "list" else {}),
                 "estimated_parameters": k,
                 "initial_friction": m,
                 "known_friction": m,
@@ -575,7 +696,9 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 "friction_upper_bound": m,
             },
         )
-        _check_bounds(node, params, "parameter", "initial_parameters")
+        _check_bounds(
+            node, {**params, "initial_parameters": initial_estimates(params, model)}, "parameter", "initial_parameters"
+        )
         _check_bounds(node, params, "friction", "initial_friction")
         if min(params["friction_upper_bound"]) < 0.0:
             raise ConfigError(
@@ -650,7 +773,7 @@ def _check_scenario(scenario: Scenario) -> None:
         except ValueError as error:
             raise ConfigError(f"{TRAJECTORY_NODE}.motion: r_p = {motion.tolist()} m: {error}") from None
     peak = force_coupling_peak(
-        model, surface, np.array(scenario.plant["parameters"]), motions[::8], scenario.plant["elbow"]
+        model, surface, true_parameters(scenario.plant, model), motions[::8], scenario.plant["elbow"]
     )
     force_gain = np.array(scenario.controller["force_gain"])
     bound = (1.0 + np.array(scenario.controller["force_feedback_gain"])) / peak

@@ -79,16 +79,13 @@ def joint_state_by_name(msg: JointState, names: Sequence[str]) -> tuple[np.ndarr
 
 
 def wrench_message(ns: int, frame_id: str, force: np.ndarray) -> WrenchStamped:
-    """A planar force as a wrench at the sensor origin (no moment, z = 0)."""
+    """A force (x, y, and z when spatial) as a wrench at the sensor origin (no moment)."""
     msg = WrenchStamped()
     msg.header.stamp = to_stamp(ns)
     msg.header.frame_id = frame_id
-    msg.wrench.force.x, msg.wrench.force.y = (float(v) for v in force[:2])
+    components = [float(v) for v in force] + [0.0] * (3 - len(force))
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = components
     return msg
-
-
-def wrench_force(msg: WrenchStamped) -> np.ndarray:
-    return np.array([msg.wrench.force.x, msg.wrench.force.y])
 
 
 def reference_message(

@@ -45,7 +45,7 @@ from adaptive_force_control.scenario import (
     build_surface,
     validate_node,
 )
-from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor
+from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, contact_force_in_task_space
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
 from adaptive_force_control.trajectories.trajectory import Reference
 
@@ -202,12 +202,12 @@ class ControlLoop:
         """A wrench (force and torque 3-vectors in ``frame_id``): validated, then given to the timing rule."""
         frames = (self.params["sensor.frame_id"], self.params["task.frame_id"])
         try:
-            planar = wrench_force(frame_id, force, torque, frames, self.input_limits)
+            cartesian = wrench_force(frame_id, force, torque, frames, self.input_limits)
             check_stamp(stamp_ns, self.latest_known_ns(now_ns), self.input_limits, "wrench")
         except RejectedInputError as error:
             return self.reject(self.topics.wrench, error)
         self.received_ns["wrench"] = now_ns
-        self.pairing.add_wrench(stamp_ns, (frame_id, planar[: self.surface.dimension]))
+        self.pairing.add_wrench(stamp_ns, (frame_id, cartesian[: self.model.position_dimension]))
         return None
 
     def accept_reference(
@@ -229,7 +229,7 @@ class ControlLoop:
     def contact_force(self, frame: str, reading: np.ndarray, q: np.ndarray) -> np.ndarray:
         """F in the task frame: as read, or turned from the sensor frame with the controller's kinematics."""
         if frame == self.params["task.frame_id"]:
-            return reading
+            return contact_force_in_task_space(self.model, reading)
         return contact_force_from_sensor(self.model, q, reading, self.params["sensor.mounting_angle"])
 
     # ------------------------------------------------------------------ watchdogs

@@ -21,18 +21,18 @@ import mujoco
 import numpy as np
 
 from adaptive_force_control.models.payload import Payload
+from adaptive_force_control.plants.mujoco_settings import (
+    DEFAULT_MAX_LOST_CONTACT_STEPS,
+    DEFAULT_PROBE_RADIUS,
+    DEFAULT_SOLIMP,
+    DEFAULT_SOLREF,
+    DEFAULT_SOLREFFRICTION,
+    DEFAULT_TIMESTEP,
+)
 from adaptive_force_control.plants.rigid_plant import ContactLostError, PlantFaultError, PlantMeasurement
 
 #: the arms this plant serves have x = [p; theta] with six entries, one joint each
 JOINT_COUNT = 6
-
-#: tuned defaults (docs/mujoco_plant.md): physics step, probe radius, soft-contact parameters
-DEFAULT_TIMESTEP = 0.0005
-DEFAULT_PROBE_RADIUS = 0.005
-DEFAULT_SOLREF = (0.02, 1.0)
-DEFAULT_SOLREFFRICTION = (0.2, 1.0)
-DEFAULT_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
-DEFAULT_MAX_LOST_CONTACT_STEPS = 20
 
 _INTEGRATORS = {
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
