@@ -68,7 +68,10 @@ def test_empty_file_is_the_paper_baseline(tmp_path):
             "friction_compensation: must be one of ['estimated', 'known', 'measured']",
         ),
         ("plant_sim:\n  ros__parameters:\n    substeps: 2.0\n", "plant_sim.substeps: expected an integer, got 2.0"),
-        ("plant_sim:\n  ros__parameters:\n    elbow: sideways\n", "plant_sim.elbow: must be one of ['up', 'down', 'seed']"),
+        (
+            "plant_sim:\n  ros__parameters:\n    elbow: sideways\n",
+            "plant_sim.elbow: must be one of ['up', 'down', 'seed']",
+        ),
         ("plant_sim:\n  ros__parameters:\n    parameters: [0.3, 0.3]\n", "plant_sim.parameters: expected 3 values"),
         ("planet_sim:\n  ros__parameters:\n    substeps: 2\n", "planet_sim: unknown section"),
         ("plant_sim:\n  substeps: 2\n", "plant_sim: expected exactly one key 'ros__parameters'"),

@@ -69,7 +69,8 @@ def run_force_loop(
     """Push the tool with Cartesian ``force`` (tau = g + J^T F, pinocchio's g and J), the tool held pointing down.
 
     ``sliding_damping`` (N s/m) brakes the tangential velocity so that sliding settles to a steady speed.
-    Returns, per sample: the measurement, the contact point's velocity and the penetration.
+    Returns, per sample: the measurement, the contact point's velocity, the penetration and the
+    force of the last physics step (the measurement's is the mean over the sample).
     """
     data = model.createData()
     frame = model.getFrameId(TOOL)
@@ -83,7 +84,7 @@ def run_force_loop(
         twist = jacobian @ qd
         # the probe touches the plane one radius below the tool point
         contact_velocity = twist[:3] + np.cross(twist[3:], -plant.probe_radius * plant.plane_normal)
-        samples.append((measurement, contact_velocity, plant.penetration()))
+        samples.append((measurement, contact_velocity, plant.penetration(), plant.probe_force()))
         tangential_velocity = twist[:3] - plant.plane_normal * (plant.plane_normal @ twist[:3])
         push = force - sliding_damping * tangential_velocity
         orientation_error = pin.log3(TOOL_DOWN @ data.oMf[frame].rotation.T)
@@ -179,7 +180,7 @@ def test_pressing_settles_to_the_commanded_normal_force(ur5):
     plant = pressing_plant(ur5)
     samples = run_force_loop(plant, model, np.array([0.0, 0.0, -NORMAL_FORCE]), duration=1.0)
     settled = [sample for sample in samples if sample[0].time >= 0.5]
-    for measurement, _, penetration in settled:
+    for measurement, _, penetration, _ in settled:
         assert measurement.normal_force[0] == pytest.approx(-NORMAL_FORCE, abs=1e-3)
         np.testing.assert_allclose(measurement.contact_force, [0.0, 0.0, -NORMAL_FORCE, 0.0, 0.0, 0.0], atol=1e-3)
         assert 0.0 < penetration < 5e-4
@@ -205,9 +206,8 @@ def test_sliding_friction_is_mu_times_normal_force_along_the_velocity(ur5, direc
     samples = run_force_loop(plant, model, push + np.array([0.0, 0.0, -NORMAL_FORCE]), 0.6, sliding_damping=damping)
     sliding = [sample for sample in samples if np.linalg.norm(sample[1][:2]) > 0.005]
     assert len(sliding) > 60
-    for measurement, contact_velocity, _ in sliding:
-        force = measurement.contact_force[:3]
-        normal = measurement.normal_force[0]
+    for _, contact_velocity, _, force in sliding:
+        normal = float(plant.plane_normal @ force)
         tangential = force - plant.plane_normal * normal
         assert normal < -0.5 * NORMAL_FORCE
         assert np.linalg.norm(tangential) == pytest.approx(friction * abs(normal), rel=1e-6)
@@ -217,6 +217,33 @@ def test_sliding_friction_is_mu_times_normal_force_along_the_velocity(ur5, direc
     assert plant.steps_without_contact == 0
     speeds = [np.linalg.norm(sample[1][:2]) for sample in samples if sample[0].time > 0.4]
     assert 0.04 < np.mean(speeds) < 0.06
+
+
+def test_the_measured_contact_force_is_the_mean_over_the_sample(ur5):
+    """measure() after a sample equals the mean of its physics steps' forces (the same plant stepped one
+    physics step per sample), and the first measurement is the present force."""
+    text, model = ur5
+    q = tool_down_pose(model, np.array([0.45, 0.1, TABLE_HEIGHT]))
+    common = dict(description=text, tool_frame=TOOL, plane_point=(0.0, 0.0, TABLE_HEIGHT))
+    common.update(plane_normal=(0.0, 0.0, 1.0), friction=0.3, position=q, velocity=np.zeros(6))
+    per_sample = MujocoPlant(sample_time=SAMPLE_TIME, **common)
+    per_step = MujocoPlant(sample_time=per_sample.timestep, **common)
+    np.testing.assert_array_equal(per_sample.measure().contact_force, per_step.measure().contact_force)
+    data = model.createData()
+    torque = pin.computeGeneralizedGravity(model, data, q)
+    torque += pin.computeFrameJacobian(model, data, q, model.getFrameId(TOOL), pin.LOCAL_WORLD_ALIGNED)[:3].T @ [
+        0.0,
+        0.0,
+        -NORMAL_FORCE,
+    ]
+    for _ in range(3):
+        per_sample.step(torque)
+        forces = []
+        for _ in range(per_sample.steps_per_sample):
+            per_step.step(torque)
+            forces.append(per_step.probe_force())
+        np.testing.assert_allclose(per_sample.measure().contact_force[:3], np.mean(forces, axis=0), atol=1e-12)
+        assert np.any(np.ptp(forces, axis=0) > 1e-6)  # the force varies inside a sample: the mean is not a copy
 
 
 def test_lifting_the_tool_raises_contact_lost(ur5):

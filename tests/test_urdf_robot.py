@@ -1,6 +1,7 @@
 """UrdfRobot against independent facts: pinocchio's own algorithms, finite differences, the analytic SCARA.
 
-The UR5 and the Panda come from example-robot-data, the SCARA twin of eq. (40) from config/robots/scara.urdf.
+The UR5 and the Panda come from example-robot-data, the SCARA twin of eq. (40) from src/adaptive_force_control/robots/scara.urdf
+(package://adaptive_force_control/robots/scara.urdf).
 """
 
 from pathlib import Path
@@ -16,7 +17,7 @@ from adaptive_force_control.models.urdf_robot import KNOWN_REST, JointSpaceDynam
 
 UR5 = "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
 PANDA = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"
-SCARA_URDF = Path(__file__).resolve().parents[1] / "config" / "robots" / "scara.urdf"
+SCARA_URDF = Path(__file__).resolve().parents[1] / "src" / "adaptive_force_control" / "robots" / "scara.urdf"
 SCARA_PARAMETERS = ["0.36*link2.mx", "link2.Izz", "link1.Izz + 0.1296*link2.m + link2.Izz"]
 PAPER_BETA = np.array([0.363, 0.353, 3.694])
 TOOL_DOWN = pin.rpy.rpyToMatrix(np.pi, 0.0, 0.0)

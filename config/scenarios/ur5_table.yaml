@@ -68,6 +68,8 @@ adaptive_controller:
     parameter_upper_bound: [.inf, .inf, .inf, .inf, .inf, .inf, .inf, .inf, .inf, .inf, .inf]
     initial_friction: [0.0]
     known_friction: [0.3]
+    safety:
+      safe_torque: gravity                # the safe state holds the arm up (zero torque would drop it)
     limits:
       torque: [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
       torque_rate: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -9,6 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/robots", ["robots/scara.urdf"]),
     ],
     install_requires=["setuptools", "numpy", "pyyaml", "matplotlib"],
     zip_safe=True,

@@ -106,7 +106,7 @@ def build_model(params: dict[str, Any]) -> RobotModel:
             locked_joints=locked_joints(params["robot.locked_joints"]),
             orientation_reference=rpy_rotation(params["robot.orientation_reference"]),
             gravity=params["robot.gravity"],
-            ik_seed=params.get("initial_joint_guess"),
+            ik_seed=params["initial_joint_guess"] if params.get("elbow") == "seed" else None,
         )
     except ValueError as error:
         raise ConfigError(f"robot: {error}") from None

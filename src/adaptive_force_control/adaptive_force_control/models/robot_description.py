@@ -8,6 +8,9 @@ from pathlib import Path
 
 PACKAGE_SCHEME = "package://"
 EXAMPLE_ROBOT_DATA = "example-robot-data"
+OWN_PACKAGE = "adaptive_force_control"
+#: this package's share/ content in a source tree (colcon installs robots/ into share/adaptive_force_control)
+_SOURCE_SHARE = Path(__file__).resolve().parents[2]
 
 
 def _example_robot_data_shares() -> list[Path]:
@@ -29,6 +32,8 @@ def package_share_candidates(package: str) -> list[Path]:
     candidates = [Path(prefix) / "share" / package for prefix in prefixes]
     if package == EXAMPLE_ROBOT_DATA:
         candidates += _example_robot_data_shares()
+    if package == OWN_PACKAGE:
+        candidates.append(_SOURCE_SHARE)
     return candidates
 
 
@@ -36,7 +41,8 @@ def read_robot_description(location: str) -> str:
     """The URDF text at ``location``: a file path, or package://<package>/<path inside its share folder>.
 
     package:// is resolved in share/<package> of every AMENT_PREFIX_PATH entry and, for
-    example-robot-data, in the installed Python wheel. Raises FileNotFoundError naming every place looked at.
+    example-robot-data, in the installed Python wheel; for this package, also in its source tree.
+    Raises FileNotFoundError naming every place looked at.
     """
     if not location.startswith(PACKAGE_SCHEME):
         path = Path(location).expanduser()

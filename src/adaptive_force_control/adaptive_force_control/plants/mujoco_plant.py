@@ -257,6 +257,10 @@ class MujocoPlant:
         self.data.ctrl[:] = self.torque
         self.time = 0.0
         self.samples = 0
+        #: sliding reversals are events of the rigid plant only; a soft contact has none to report
+        self.reversals: list[float] = []
+        #: mean probe force over the last sample's physics steps (None before the first step)
+        self._mean_force: np.ndarray | None = None
         self.lost_contact_steps = 0  # consecutive physics steps without contact, now
         self.steps_without_contact = 0  # physics steps without contact, in all
         mujoco.mj_forward(self.model, self.data)
@@ -320,9 +324,18 @@ class MujocoPlant:
         return self.data.qvel.copy()
 
     def measure(self) -> PlantMeasurement:
-        """Sensor readings at the current sample, under the torque still being held."""
-        mujoco.mj_forward(self.model, self.data)
-        force = self.probe_force()
+        """Sensor readings at the current sample, under the torque still being held.
+
+        The contact force is the mean over the physics steps of the sample just ended (at
+        t = 0 the present one): a soft contact's force varies from step to step as the probe
+        settles and slides, and a sensor read once per sample averages it (its anti-aliasing
+        filter), rather than picking one step's value.
+        """
+        if self._mean_force is None:
+            mujoco.mj_forward(self.model, self.data)
+            force = self.probe_force()
+        else:
+            force = self._mean_force
         contact_force = np.concatenate([force, np.zeros(3)])
         normal_force = np.array([float(self.plane_normal @ force)])
         return PlantMeasurement(self.time, self.q, self.qd, contact_force, normal_force, self.torque.copy())
@@ -336,8 +349,10 @@ class MujocoPlant:
         data, model = self.data, self.model
         warnings = int(data.warning.number[_STATE_WARNINGS].sum())
         start = self.samples * self.sample_time
+        force_sum = np.zeros(3)
         for index in range(samples * self.steps_per_sample):
             mujoco.mj_step(model, data)
+            force_sum += self.probe_force()
             # the probe-plane pair is the only contact there can be (every geom has contype = conaffinity = 0)
             if data.ncon:
                 self.lost_contact_steps = 0
@@ -347,6 +362,7 @@ class MujocoPlant:
         diverged = int(data.warning.number[_STATE_WARNINGS].sum()) != warnings
         if diverged or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
             self._raise_fault(start + samples * self.sample_time)
+        self._mean_force = force_sum / (samples * self.steps_per_sample)
         self.samples += samples
         self.time = self.samples * self.sample_time
 
