@@ -1,7 +1,7 @@
 """UrdfRobot against independent facts: pinocchio's own algorithms, finite differences, the analytic SCARA.
 
-The UR5 and the Panda come from example-robot-data, the SCARA twin of eq. (40) from src/adaptive_force_control/robots/scara.urdf
-(package://adaptive_force_control/robots/scara.urdf).
+The UR5 and the Panda come from example-robot-data, the SCARA twin of eq. (40) from
+src/adaptive_force_control/robots/scara.urdf (package://adaptive_force_control/robots/scara.urdf).
 """
 
 from pathlib import Path
