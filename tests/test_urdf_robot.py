@@ -432,3 +432,27 @@ def test_read_robot_description(tmp_path, monkeypatch):
         read_robot_description("package://my_robot/urdf/gone.urdf")
     with pytest.raises(FileNotFoundError, match="no such file"):
         read_robot_description(str(tmp_path / "missing.urdf"))
+
+
+@pytest.mark.parametrize("parameters", [None, ["wrist_3_link"]])
+def test_inertia_at_other_parameters_from_crba_equals_the_regressor_columns(parameters):
+    """M(q, beta) for a beta other than the nominal one (a model rebuilt with those inertias, crba) equals
+    the columns Y(q, 0, e_j, 0) beta of the regressor; and a body with no mass falls back to those columns."""
+    robot = UrdfRobot(read_robot_description(UR5), "tool0", "pose", parameters=parameters, ik_seed=UR5_SEED)
+    rng = np.random.default_rng(8)
+    zero = np.zeros(robot.dof)
+    for _ in range(5):
+        q = rng.uniform(-np.pi, np.pi, robot.dof)
+        beta = robot.nominal_parameters * rng.uniform(0.8, 1.2, robot.parameter_count)
+        if parameters is not None:
+            beta[-1] = 1.0
+        columns = np.column_stack(
+            [robot.regressor(q, zero, unit, zero, gravity=False) @ beta for unit in np.eye(robot.dof)]
+        )
+        np.testing.assert_allclose(robot.inertia(q, beta), columns, rtol=0.0, atol=1e-12 * np.abs(columns).max())
+    massless = beta.copy()
+    massless[0] = 0.0
+    columns = np.column_stack(
+        [robot.regressor(q, zero, unit, zero, gravity=False) @ massless for unit in np.eye(robot.dof)]
+    )
+    np.testing.assert_allclose(robot.inertia(q, massless), columns, rtol=0.0, atol=1e-12 * np.abs(columns).max())

@@ -31,6 +31,8 @@ IK_ITERATIONS = 200
 IK_DAMPING = 1e-3
 IK_MAX_STEP = 0.5
 KNOWN_REST_TOLERANCE = 1e-12
+#: below this mass (kg) a body's inertia is not rebuilt from its dynamic parameters (c = m c / m)
+MIN_BODY_MASS = 1e-6
 
 _NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 _TERM = re.compile(rf"\s*(?P<sign>[+-])?\s*(?:(?P<coefficient>{_NUMBER})\s*\*\s*)?(?P<name>[A-Za-z_][\w/]*\.\w+)\s*")
@@ -80,6 +82,8 @@ class JointSpaceDynamics:
         self.nominal_parameters = nominal
         self.nominal_parameters.flags.writeable = False
         self.estimated_by_default = np.array([name != KNOWN_REST for name in names])
+        #: (model, data, physical parameters it holds) for M(q) at parameters other than the nominal ones
+        self._estimate: tuple[pin.Model, pin.Data, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ parameters
     def _attach(self, payload: Payload) -> None:
@@ -206,10 +210,40 @@ class JointSpaceDynamics:
     def _is_nominal(self, beta: np.ndarray) -> bool:
         return beta is self.nominal_parameters or np.array_equal(beta, self.nominal_parameters)
 
+    def _model_with(self, beta: np.ndarray) -> tuple[pin.Model, pin.Data] | None:
+        """A copy of the model whose inertias are pi(beta), or None if some body's mass is too small for that.
+
+        M(q) is linear in each body's spatial inertia, which pinocchio rebuilds exactly (to rounding) from
+        the dynamic parameters (m, m c, I about the joint) when m is not near zero; any beta then costs
+        one crba instead of n regressor calls. Only bodies whose parameters changed are rebuilt.
+        """
+        physical = beta if self._pi_of_beta is None else self._pi_of_beta @ beta
+        if self._estimate is None:
+            model = pin.Model(self.free_model)
+            self._estimate = (model, model.createData(), np.full_like(physical, np.nan))
+        model, data, current = self._estimate
+        for joint in range(1, model.njoints):
+            block = slice(10 * (joint - 1), 10 * joint)
+            values = physical[block]
+            if np.array_equal(values, current[block]):
+                continue
+            if not values.any():
+                model.inertias[joint] = pin.Inertia.Zero()
+            elif values[0] > MIN_BODY_MASS:
+                model.inertias[joint] = pin.Inertia.FromDynamicParameters(values)
+            else:
+                current[:] = np.nan
+                return None
+            current[block] = values
+        return model, data
+
     def inertia(self, q: np.ndarray, beta: np.ndarray) -> np.ndarray:
-        """M(q) of (1); pinocchio's crba for the nominal parameters."""
+        """M(q) of (1): pinocchio's crba, for other parameters on a model holding them (see _model_with)."""
         if self._is_nominal(beta):
             return pin.crba(self.model, self.data, q)
+        estimate = self._model_with(beta)
+        if estimate is not None:
+            return pin.crba(*estimate, q)
         columns = [self.regressor(q, self._zero, unit, self._zero, gravity=False) @ beta for unit in np.eye(self.dof)]
         return np.column_stack(columns)
 
