@@ -117,7 +117,7 @@ def test_property_7_hdot_minus_2ch_is_skew(case):
     for q, qd in states:
         _, _, coriolis, _ = task_matrices(model, surface, q, qd, beta)
         h_dot = along(
-            lambda p: task_space.augmented_inertia(task_matrices(model, surface, p, qd, beta)[1], *gains), q, qd
+            lambda p, qd=qd: task_space.augmented_inertia(task_matrices(model, surface, p, qd, beta)[1], *gains), q, qd
         )
         assert_skew(h_dot - 2.0 * task_space.augmented_coriolis(coriolis, m), np.abs(h_dot).max())
 
