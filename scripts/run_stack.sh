@@ -20,6 +20,8 @@ and DIR/logs/<node>.log.
 
   --scenario FILE      scenario parameter file (default config/scenarios/baseline.yaml)
   --duration S         simulated time in s (default: the scenario's experiment.duration)
+  --engine E           the simulator's physics: rigid (the rigid plant) or mujoco (a URDF arm
+                       on a plane); default: the scenario's plant_sim.engine
   --realtime           the simulator follows the wall clock and holds the last command;
                        default is lockstep (one sample per command, faster than real time)
   --free-running       the simulator behaves like a real robot's driver (rehearsal for a
@@ -38,6 +40,7 @@ USAGE
 
 scenario=config/scenarios/baseline.yaml
 duration=""
+engine=""
 mode=lockstep
 out=""
 figures=true
@@ -48,6 +51,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="${2:?--scenario needs a file}"; shift 2 ;;
     --duration) duration="${2:?--duration needs seconds}"; shift 2 ;;
+    --engine) engine="${2:?--engine needs rigid or mujoco}"; shift 2 ;;
     --realtime) mode=realtime; shift ;;
     --free-running) mode=free_running; shift ;;
     --jitter) jitter="${2:?--jitter needs seconds}"; shift 2 ;;
@@ -80,7 +84,7 @@ root="$PWD"
 PY="${VENV:-$root/.venv}/bin/python"
 
 # Validate the scenario (every key, before anything starts) and read its duration.
-planned="$(PYTHONPATH="$root/src/adaptive_force_control" "$PY" - "$scenario" "$duration" <<'PYCODE'
+planned="$(PYTHONPATH="$root/src/adaptive_force_control" "$PY" - "$scenario" "$duration" "$engine" <<'PYCODE'
 import sys
 from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control.scenario import load_scenario, override_scenario
@@ -88,6 +92,8 @@ try:
     scenario = load_scenario(sys.argv[1])
     if sys.argv[2]:
         scenario = override_scenario(scenario, {"experiment": {"duration": float(sys.argv[2])}})
+    if sys.argv[3]:
+        scenario = override_scenario(scenario, {"plant": {"engine": sys.argv[3]}})
 except (ConfigError, ValueError) as error:
     sys.exit(f"configuration error: {error}")
 print(scenario.duration)
@@ -205,6 +211,7 @@ driver=()
 [ "$mode" != lockstep ] && driver+=(-p driver.command_timeout:=0.1)
 [ -n "$jitter" ] && driver+=(-p "driver.joint_state_jitter:=$jitter")
 $sim_clock && driver+=(-p driver.publish_clock:=true)
+[ -n "$engine" ] && driver+=(-p "engine:=$engine")
 stop_time="$("$PY" -c "print($planned + $settle)")"
 start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$stop_time" "${driver[@]}" \
   -p required_state_subscribers:=3 -p required_wrench_subscribers:=2 -p required_clock_subscribers:=1 \

@@ -21,7 +21,7 @@
       tangent: [1.0, 0.0, 0.0]
     task:
       constraint_coordinates: [r_f]
-      motion_coordinates: [x, y, roll, pitch, yaw]
+      motion_coordinates: [along_x, along_y, roll, pitch, yaw]   # t1 . (p - o), t2 . (p - o), tool angles
     sensor:
       frame_id: tool0
 plant_sim:
@@ -46,8 +46,8 @@ plant_sim:
 trajectory:
   ros__parameters:
     motion:                                # a circle of radius 5 cm every 4 s about the table point
-      x: {offset: 0.0, amplitudes: [0.05], frequencies: [1.5707963267948966], phases: [0.0]}
-      y: {offset: 0.0, amplitudes: [0.05], frequencies: [1.5707963267948966], phases: [-1.5707963267948966]}
+      along_x: {offset: 0.0, amplitudes: [0.05], frequencies: [1.5707963267948966], phases: [0.0]}
+      along_y: {offset: 0.0, amplitudes: [0.05], frequencies: [1.5707963267948966], phases: [-1.5707963267948966]}
       roll: {offset: 0.0, amplitudes: [0.0], frequencies: [0.0], phases: [0.0]}
       pitch: {offset: 0.0, amplitudes: [0.0], frequencies: [0.0], phases: [0.0]}
       yaw: {offset: 0.0, amplitudes: [0.0], frequencies: [0.0], phases: [0.0]}

@@ -15,6 +15,7 @@ from adaptive_force_control.analysis.metrics import compute_metrics
 from adaptive_force_control.analysis.report import claims_table, render_report
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
 from adaptive_force_control.experiment import RunResult, run, run_many, stderr_progress
+from adaptive_force_control.model_builders import PLANT_ENGINES, build_model, true_parameters
 from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control.scenario import Scenario, load_scenario, override_scenario
 
@@ -62,7 +63,7 @@ def _write_run(scenario: Scenario, result: RunResult, out_dir: Path, figures: bo
             result.series,
             out_dir,
             title=scenario.name,
-            true_parameters=scenario.plant["parameters"],
+            true_parameters=list(true_parameters(scenario.plant, build_model(scenario.plant))),
             true_friction=scenario.plant["friction"],
         )
     return metrics
@@ -76,7 +77,8 @@ def _paper_scenarios(directory: Path, duration: float | None, overrides: dict | 
 
 
 def run_single(args: argparse.Namespace) -> int:
-    scenario = _with_overrides(load_scenario(args.scenario), {}, args.duration)
+    engine = {"plant": {"engine": args.engine}} if args.engine else {}
+    scenario = _with_overrides(load_scenario(args.scenario), engine, args.duration)
     out_dir = args.out or Path("out") / scenario.name
     result = run(scenario, progress=None if args.quiet else stderr_progress(scenario.name))
     metrics = _write_run(scenario, result, out_dir, not args.no_figures)
@@ -155,6 +157,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--out", type=Path, default=None, help="output folder (default out/<scenario>)")
     parser.add_argument("--duration", type=float, default=None, help="override the simulated time (s)")
+    parser.add_argument(
+        "--engine",
+        choices=PLANT_ENGINES,
+        default=None,
+        help="the plant's physics: rigid, or mujoco (a URDF arm on a plane); default: the scenario's",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser

@@ -199,12 +199,21 @@ class Analysis(NamedTuple):
     series: dict[str, np.ndarray]
 
 
+def plant_true_parameters(plant: dict[str, Any]) -> list[float]:
+    """The plant's true beta: its ``parameters``, or (parameters_source = description) its URDF's with the payload."""
+    if plant.get("parameters_source", "list") != "description":
+        return list(plant["parameters"])
+    from adaptive_force_control.model_builders import build_model, true_parameters
+
+    return true_parameters(plant, build_model(plant)).tolist()
+
+
 def truth_from_scenario(path: Path) -> PlantTruth:
     """The true beta and mu of a scenario file's plant_sim section."""
     from adaptive_force_control.scenario import load_scenario
 
     plant = load_scenario(path).plant
-    return PlantTruth(list(plant["parameters"]), list(plant["friction"]), f"scenario {path}")
+    return PlantTruth(plant_true_parameters(plant), list(plant["friction"]), f"scenario {path}")
 
 
 def truth_from_bag(bag: Path, plant: str = "plant_sim") -> PlantTruth | None:
@@ -212,7 +221,7 @@ def truth_from_bag(bag: Path, plant: str = "plant_sim") -> PlantTruth | None:
     recorded = node_parameters(bag, plant) or {}
     if "parameters" not in recorded or "friction" not in recorded:
         return None
-    return PlantTruth(list(recorded["parameters"]), list(recorded["friction"]), f"bag ({plant} parameters)")
+    return PlantTruth(plant_true_parameters(recorded), list(recorded["friction"]), f"bag ({plant} parameters)")
 
 
 def _not_made(item: str, reason: str) -> dict[str, str]:

@@ -91,6 +91,11 @@ class WatchdogAnswer:
     entered: str | None
 
 
+#: entries of F of (3): the Cartesian force (x, y planar; x, y, z spatial), then the parts dual to the
+#: tool's roll, pitch and yaw coordinates
+CONTACT_FORCE_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
 def signal_names(joints: list[str], constraints: list[str], motions: list[str]) -> list[str]:
     """Element names of the ~/signals vector, in order."""
     names = [f"normal_force.{c}" for c in constraints]
@@ -106,7 +111,7 @@ def signal_names(joints: list[str], constraints: list[str], motions: list[str]) 
     names += [f"sliding_vector.{r}" for r in [*constraints, *motions]]
     names += [f"task_torque.{r}" for r in [*constraints, *motions]]
     names += [f"slip.{p}" for p in motions]
-    names += ["contact_force.x", "contact_force.y"]
+    names += [f"contact_force.{axis}" for axis in CONTACT_FORCE_AXES[: len(constraints) + len(motions)]]
     names += [f"torque.{j}" for j in joints]
     names += ["q_sigma_min", "controlling"]
     return names
