@@ -39,6 +39,8 @@ plant_sim:
     initial_motion: [0.05, 0.0, 0.0, 0.0, 0.0]
     initial_motion_velocity: [0.0, 0.07853981633974483, 0.0, 0.0, 0.0]
     initial_normal_force: [-20.0]
+    driver:
+      on_command_loss: hold               # a gravity-loaded arm must not go limp (free_running, realtime)
     effort_limits: [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
     sensing:
       position_bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

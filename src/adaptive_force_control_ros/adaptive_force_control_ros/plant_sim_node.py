@@ -378,7 +378,13 @@ class FreeRunningDriver:
         self.tick_ns = rate_period_ns(rate)
         # the plant's own sample: a fine grid on which commands take effect (the physics ticks pace the
         # sensors); the controller's sample_time plays no part here
-        self.plant = build_plant({**params, "sample_time": 1.0 / (rate * COMMAND_GRID)}, self.model, self.surface)
+        grid = 1.0 / (rate * COMMAND_GRID)
+        plant_params = {**params, "sample_time": grid}
+        if params["engine"] == "mujoco" and params["mujoco.timestep"] > grid:
+            # MuJoCo steps at most once per grid sample: the command grid is its physics step here
+            plant_params["mujoco.timestep"] = grid
+            self.logger.info(f"MuJoCo steps at the driver's command grid, {grid * 1e3:.3g} ms")
+        self.plant = build_plant(plant_params, self.model, self.surface)
         self.joints = params["joints"]
         self.motion_names = params["task.motion_coordinates"]
         self.constraint_count = len(params["task.constraint_coordinates"])
