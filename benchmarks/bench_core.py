@@ -38,7 +38,7 @@ def step_timings(scenario) -> tuple[list[int], list[int]]:
     """Per-call times of controller.step and plant.step along the scenario's own trajectory."""
     model, surface = build_model(scenario.plant), build_surface(scenario.plant)
     plant = build_plant(scenario.plant, model, surface)
-    controller = build_controller(scenario.controller, model, surface)
+    controller = build_controller(scenario.controller, build_model(scenario.controller), surface)
     trajectory = build_trajectory(scenario.trajectory)
     controller_ns, plant_ns = [], []
     for _ in range(round(scenario.duration / scenario.sample_time)):

@@ -97,7 +97,7 @@ def build_model(params: dict[str, Any]) -> RobotModel:
     if len(params["robot.orientation_reference"]) != 3 or len(params["robot.gravity"]) != 3:
         raise ConfigError("robot.orientation_reference and robot.gravity: need 3 values each")
     try:
-        return UrdfRobot(
+        model = UrdfRobot(
             robot_description(params),
             params["robot.tool_frame"],
             coordinates=params["robot.coordinates"],
@@ -106,10 +106,16 @@ def build_model(params: dict[str, Any]) -> RobotModel:
             locked_joints=locked_joints(params["robot.locked_joints"]),
             orientation_reference=rpy_rotation(params["robot.orientation_reference"]),
             gravity=params["robot.gravity"],
-            ik_seed=params["initial_joint_guess"] if params.get("elbow") == "seed" else None,
         )
     except ValueError as error:
         raise ConfigError(f"robot: {error}") from None
+    if params.get("elbow") == "seed":
+        if len(params["initial_joint_guess"]) != model.dof:
+            raise ConfigError(
+                f"initial_joint_guess: expected {model.dof} values (one per joint), got {params['initial_joint_guess']}"
+            )
+        model.ik_seed = np.array(params["initial_joint_guess"], dtype=float)
+    return model
 
 
 def build_surface(params: dict[str, Any]) -> ConstraintSurface:
