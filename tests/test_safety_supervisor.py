@@ -380,7 +380,8 @@ def test_default_limits_leave_the_shipped_scenarios_unchanged(path):
     """With the default limits every shipped scenario runs bit for bit as with limits that never act."""
     scenario = load_scenario(path)
     with_defaults = experiment.run(scenario)
-    unlimited = experiment.run(override_scenario(scenario, {"controller": HUGE}))
+    huge = {**HUGE, "limits.torque": [1e12] * len(scenario.controller["joints"])}
+    unlimited = experiment.run(override_scenario(scenario, {"controller": huge}))
     assert (with_defaults.termination, with_defaults.message) == (unlimited.termination, unlimited.message)
     for name, values in with_defaults.series.items():
         np.testing.assert_array_equal(values, unlimited.series[name], err_msg=name)

@@ -697,7 +697,7 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
             },
         )
         _check_bounds(
-            node, {**params, "initial_parameters": initial_estimates(params, model)}, "parameter", "initial_parameters"
+            node, {**params, "initial_parameters": initial_estimates(params, model).tolist()}, "parameter", "initial_parameters"
         )
         _check_bounds(node, params, "friction", "initial_friction")
         if min(params["friction_upper_bound"]) < 0.0:
