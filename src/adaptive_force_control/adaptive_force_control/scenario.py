@@ -696,9 +696,8 @@ def check_node_parameters(node: str, params: dict[str, Any]) -> None:
                 "friction_upper_bound": m,
             },
         )
-        _check_bounds(
-            node, {**params, "initial_parameters": initial_estimates(params, model).tolist()}, "parameter", "initial_parameters"
-        )
+        estimates = {**params, "initial_parameters": initial_estimates(params, model).tolist()}
+        _check_bounds(node, estimates, "parameter", "initial_parameters")
         _check_bounds(node, params, "friction", "initial_friction")
         if min(params["friction_upper_bound"]) < 0.0:
             raise ConfigError(
