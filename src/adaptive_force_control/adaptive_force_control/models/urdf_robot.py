@@ -335,51 +335,81 @@ class UrdfRobot(RobotModel):
         self.ik_seed = np.zeros(self.dof) if ik_seed is None else np.array(ik_seed, dtype=float)
         if self.ik_seed.shape != (self.dof,):
             raise ValueError(f"ik_seed needs {self.dof} entries, got {self.ik_seed.shape}")
+        #: the last configuration's (x, J) and the last state's dJ/dt, keyed by the bytes of q (and qd)
+        self._pose_key: bytes | None = None
+        self._pose_value: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
+        self._rate_key: bytes | None = None
+        self._rate_value = np.zeros(0)
 
     # ------------------------------------------------------------------ kinematics
     def _tool_placement(self, q: np.ndarray) -> pin.SE3:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.tool_frame)
 
-    def _angles(self, rotation: np.ndarray) -> np.ndarray:
-        """theta: roll-pitch-yaw of R_ref^T R_tool."""
-        return pin.rpy.matrixToRpy(self._reference_transposed @ rotation)
+    def _pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x(q) and J(q), computed once per configuration (one kinematics pass serves both).
+
+        The arrays are shared by the calls at the same q, hence read-only.
+        """
+        key = q.tobytes()
+        if key != self._pose_key:
+            pin.computeJointJacobians(self.model, self.data, q)
+            placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
+            frame_jacobian = pin.getFrameJacobian(self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
+            if self.coordinates == "planar":
+                x, jacobian = placement.translation[:2].copy(), frame_jacobian[:2].copy()
+            else:
+                theta, rates_of_omega = self._orientation_rates(placement.rotation)
+                x = np.concatenate([placement.translation, theta])
+                jacobian = frame_jacobian
+                jacobian[3:] = rates_of_omega @ frame_jacobian[3:]
+            x.flags.writeable = jacobian.flags.writeable = False
+            self._pose_key, self._pose_value = key, (x, jacobian)
+        return self._pose_value
+
+    def _orientation_rates(self, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """theta and E(theta)^-1 R_ref^T, E the roll-pitch-yaw Jacobian of omega in the reference frame.
+
+        With R = R_z(yaw) R_y(pitch) R_x(roll), omega = E d(theta)/dt for E = [R_z R_y e_x, R_z e_y, e_z],
+        whose inverse is written out (pinocchio's matrixToRpy and computeRpyJacobianInverse, WORLD, in closed form).
+        """
+        relative = self._reference_transposed @ rotation
+        (r00, _, _), (r10, _, _), (r20, r21, r22) = relative.tolist()
+        yaw = math.atan2(r10, r00)
+        pitch = math.atan2(-r20, math.hypot(r00, r10))
+        roll = math.atan2(r21, r22)
+        cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+        inverse = np.array([[cy / cp, sy / cp, 0.0], [-sy, cy, 0.0], [cy * sp / cp, sy * sp / cp, 1.0]])
+        return np.array([roll, pitch, yaw]), inverse @ self._reference_transposed
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
-        placement = self._tool_placement(q)
-        if self.coordinates == "planar":
-            return placement.translation[:2].copy()
-        return np.concatenate([placement.translation, self._angles(placement.rotation)])
-
-    def _orientation_rates(self) -> tuple[np.ndarray, np.ndarray]:
-        """theta and E(theta)^-1 R_ref^T, with E the roll-pitch-yaw Jacobian of omega in the reference frame."""
-        theta = pin.rpy.matrixToRpy(self._reference_transposed @ self.data.oMf[self.tool_frame].rotation)
-        return theta, pin.rpy.computeRpyJacobianInverse(theta, pin.WORLD) @ self._reference_transposed
+        return self._pose(q)[0]
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """J = dx/dq: [J_v; E(theta)^-1 R_ref^T J_w] of the LOCAL_WORLD_ALIGNED tool-frame Jacobian."""
-        frame_jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
-        if self.coordinates == "planar":
-            return frame_jacobian[:2]
-        frame_jacobian[3:] = self._orientation_rates()[1] @ frame_jacobian[3:]
-        return frame_jacobian
+        return self._pose(q)[1]
 
     def jacobian_dot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """dJ/dt along qd: [dJ_v/dt; E^-1 (R_ref^T dJ_w/dt - dE/dt J_theta)], J_theta = E^-1 R_ref^T J_w."""
+        key = q.tobytes() + qd.tobytes()
+        if key == self._rate_key:
+            return self._rate_value
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
         pin.updateFramePlacement(self.model, self.data, self.tool_frame)
         frame = pin.LOCAL_WORLD_ALIGNED
         frame_jacobian_dot = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame, frame)
         if self.coordinates == "planar":
-            return frame_jacobian_dot[:2]
-        angular = pin.getFrameJacobian(self.model, self.data, self.tool_frame, frame)[3:]
-        theta, rates_of_omega = self._orientation_rates()
-        angle_jacobian = rates_of_omega @ angular
-        rpy_jacobian_dot = pin.rpy.computeRpyJacobianTimeDerivative(theta, angle_jacobian @ qd, pin.WORLD)
-        inverse_rpy_jacobian = pin.rpy.computeRpyJacobianInverse(theta, pin.WORLD)
-        frame_jacobian_dot[3:] = rates_of_omega @ frame_jacobian_dot[3:] - inverse_rpy_jacobian @ (
-            rpy_jacobian_dot @ angle_jacobian
-        )
+            frame_jacobian_dot = frame_jacobian_dot[:2].copy()
+        else:
+            angle_jacobian = self._pose(q)[1][3:]
+            theta, rates_of_omega = self._orientation_rates(self.data.oMf[self.tool_frame].rotation)
+            rpy_jacobian_dot = pin.rpy.computeRpyJacobianTimeDerivative(theta, angle_jacobian @ qd, pin.WORLD)
+            inverse_rpy_jacobian = rates_of_omega @ self.orientation_reference
+            frame_jacobian_dot[3:] = rates_of_omega @ frame_jacobian_dot[3:] - inverse_rpy_jacobian @ (
+                rpy_jacobian_dot @ angle_jacobian
+            )
+        frame_jacobian_dot.flags.writeable = False
+        self._rate_key, self._rate_value = key, frame_jacobian_dot
         return frame_jacobian_dot
 
     def tool_rotation(self, q: np.ndarray) -> np.ndarray:
