@@ -13,48 +13,13 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
+from bench_core import percentiles, step_timings
 
 from adaptive_force_control.analysis.robot_errors import tracking_errors
-from adaptive_force_control.control.controller import Measurement
 from adaptive_force_control.experiment import run
-from adaptive_force_control.scenario import (
-    build_controller,
-    build_model,
-    build_plant,
-    build_surface,
-    build_trajectory,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.scenario import load_scenario, override_scenario
 
 ENGINES = ("rigid", "mujoco")
-
-
-def percentiles(samples_ns: list[int]) -> str:
-    us = np.array(samples_ns) / 1e3
-    return f"median {np.median(us):8.1f} us   p99 {np.percentile(us, 99):8.1f} us"
-
-
-def step_timings(scenario) -> tuple[list[int], list[int]]:
-    """Per-call times of controller.step and plant.step (measure included) along the run."""
-    model, surface = build_model(scenario.plant), build_surface(scenario.plant)
-    plant = build_plant(scenario.plant, model, surface)
-    controller = build_controller(scenario.controller, build_model(scenario.controller), surface)
-    trajectory = build_trajectory(scenario.trajectory)
-    controller_ns, plant_ns = [], []
-    for _ in range(round(scenario.duration / scenario.sample_time)):
-        start = time.perf_counter_ns()
-        measured = plant.measure()
-        middle = time.perf_counter_ns()
-        measurement = Measurement(measured.position, measured.velocity, measured.contact_force)
-        output = controller.step(measurement, trajectory.at(measured.time))
-        after_controller = time.perf_counter_ns()
-        plant.step(output.torque)
-        end = time.perf_counter_ns()
-        controller_ns.append(after_controller - middle)
-        plant_ns.append(end - after_controller + middle - start)
-    return controller_ns, plant_ns
 
 
 def main() -> None:
@@ -68,7 +33,7 @@ def main() -> None:
         variant = override_scenario(scenario, {"plant": {"engine": engine}})
         controller_ns, plant_ns = step_timings(variant)
         print(f"\n{engine}: controller step {percentiles(controller_ns)}")
-        print(f"{engine}: plant sample    {percentiles(plant_ns)}")
+        print(f"{engine}: plant sample    {percentiles(plant_ns)}   (measure excluded)")
         start = time.perf_counter()
         result = run(variant)
         wall = time.perf_counter() - start
