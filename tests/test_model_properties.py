@@ -10,6 +10,7 @@ import pytest
 
 from adaptive_force_control.control import task_space
 from adaptive_force_control.control.controller import q_matrix
+from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ScaraRobot
 from adaptive_force_control.plants.rigid_plant import state_on_surface
 from adaptive_force_control.surfaces.surface import ConstraintSurface
@@ -458,3 +459,14 @@ def test_q_matrix_is_schur_complement_of_a(scara, semicircle, true_beta):
         np.testing.assert_allclose(
             q_matrix(inertia_r, inertia_hat, friction_error, k_f, g_f), [[expected]], rtol=1e-12, atol=1e-12
         )
+
+
+def test_scara_closed_form_regressor_equals_its_bases(scara):
+    """ScaraRobot.regressor (closed form) equals the generic M_i a + C_i w + g_i of its bases."""
+    rng = np.random.default_rng(40)
+    for _ in range(50):
+        q, qd, a, w = rng.uniform(-3.0, 3.0, (4, 2))
+        generic = RobotModel.regressor(scara, q, qd, a, w)
+        np.testing.assert_allclose(scara.regressor(q, qd, a, w), generic, rtol=0.0, atol=1e-13)
+        without_gravity = RobotModel.regressor(scara, q, qd, a, w, gravity=False)
+        np.testing.assert_allclose(scara.regressor(q, qd, a, w, gravity=False), without_gravity, rtol=0.0, atol=1e-13)

@@ -49,6 +49,22 @@ class ScaraRobot(RobotModel):
     def gravity_basis(self, q: np.ndarray) -> np.ndarray:
         return np.zeros((3, 2))
 
+    def regressor(
+        self, q: np.ndarray, qd: np.ndarray, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool = True
+    ) -> np.ndarray:
+        """Y(q, qd, a, w) of (40) in closed form: the bases above applied to a and w, plus g_i if asked."""
+        c2, s2 = math.cos(q[1]), math.sin(q[1])
+        qd1, qd2 = float(qd[0]), float(qd[1])
+        a1, a2 = float(acceleration[0]), float(acceleration[1])
+        w1, w2 = float(velocity[0]), float(velocity[1])
+        y = np.array(
+            [
+                [2.0 * c2 * a1 + c2 * a2 - s2 * (qd2 * w1 + (qd1 + qd2) * w2), a2, a1],
+                [c2 * a1 + s2 * qd1 * w1, a1 + a2, 0.0],
+            ]
+        )
+        return y + self.gravity_basis(q).T if gravity else y
+
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         q12 = q[0] + q[1]
         return self.base + np.array(
