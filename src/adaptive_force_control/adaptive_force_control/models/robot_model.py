@@ -52,6 +52,10 @@ class RobotModel(ABC):
     def jacobian_dot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """dJ/dt along qd, shape (n, n)."""
 
+    def kinematics(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x(q), J(q) and dJ/dt along qd together (a model may share one evaluation among them)."""
+        return self.forward_kinematics(q), self.jacobian(q), self.jacobian_dot(q, qd)
+
     @abstractmethod
     def tool_rotation(self, q: np.ndarray) -> np.ndarray:
         """Orientation of the tool (wrist-sensor) frame in the task frame, shape (n, n).

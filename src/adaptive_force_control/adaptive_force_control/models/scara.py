@@ -30,6 +30,10 @@ class ScaraRobot(RobotModel):
             raise ValueError(f"link lengths must be positive, got {link_lengths}")
         self.base = np.array(base_position, dtype=float)
 
+    # The matrices of (40) below come from scalar closed forms: for a 2-joint arm numpy's cost is
+    # per call, not per entry, so each is one array built from floats. The per-parameter bases
+    # are (40) as written; inertia, coriolis and bias_forces are the same sums, written out.
+
     def inertia_basis(self, q: np.ndarray) -> np.ndarray:
         c2 = math.cos(q[1])
         return np.array(
@@ -49,14 +53,32 @@ class ScaraRobot(RobotModel):
     def gravity_basis(self, q: np.ndarray) -> np.ndarray:
         return np.zeros((3, 2))
 
+    def inertia(self, q: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        """M(q) of (40): sum_i beta_i M_i(q)."""
+        b0, b1, b2 = beta.tolist()
+        coupling = b0 * math.cos(q[1])
+        return np.array([[2.0 * coupling + b2, coupling + b1], [coupling + b1, b1]])
+
+    def coriolis(self, q: np.ndarray, qd: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        """C(q, qd) of (40): sum_i beta_i C_i(q, qd)."""
+        h = float(beta[0]) * math.sin(q[1])
+        qd1, qd2 = qd.tolist()
+        return np.array([[-h * qd2, -h * (qd1 + qd2)], [h * qd1, 0.0]])
+
+    def bias_forces(self, q: np.ndarray, qd: np.ndarray, beta: np.ndarray) -> np.ndarray:
+        """C(q, qd) qd + g(q) of (40) (g = 0 in the horizontal plane, unless gravity_basis says otherwise)."""
+        h = float(beta[0]) * math.sin(q[1])
+        qd1, qd2 = qd.tolist()
+        return np.array([-h * qd2 * (2.0 * qd1 + qd2), h * qd1 * qd1]) + self.gravity(q, beta)
+
     def regressor(
         self, q: np.ndarray, qd: np.ndarray, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool = True
     ) -> np.ndarray:
         """Y(q, qd, a, w) of (40) in closed form: the bases above applied to a and w, plus g_i if asked."""
         c2, s2 = math.cos(q[1]), math.sin(q[1])
-        qd1, qd2 = float(qd[0]), float(qd[1])
-        a1, a2 = float(acceleration[0]), float(acceleration[1])
-        w1, w2 = float(velocity[0]), float(velocity[1])
+        qd1, qd2 = qd.tolist()
+        a1, a2 = acceleration.tolist()
+        w1, w2 = velocity.tolist()
         y = np.array(
             [
                 [2.0 * c2 * a1 + c2 * a2 - s2 * (qd2 * w1 + (qd1 + qd2) * w2), a2, a1],
@@ -66,18 +88,30 @@ class ScaraRobot(RobotModel):
         return y + self.gravity_basis(q).T if gravity else y
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
-        q12 = q[0] + q[1]
-        return self.base + np.array(
-            [
-                self.l1 * math.cos(q[0]) + self.l2 * math.cos(q12),
-                self.l1 * math.sin(q[0]) + self.l2 * math.sin(q12),
-            ]
-        )
+        return self._position(*self._angles(q))
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        q12 = q[0] + q[1]
-        s1, c1 = math.sin(q[0]), math.cos(q[0])
-        s12, c12 = math.sin(q12), math.cos(q12)
+        return self._jacobian(*self._angles(q))
+
+    def jacobian_dot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return self._jacobian_dot(*self._angles(q), qd)
+
+    def kinematics(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, J and dJ/dt from one evaluation of the joint angles' sines and cosines."""
+        angles = self._angles(q)
+        return self._position(*angles), self._jacobian(*angles), self._jacobian_dot(*angles, qd)
+
+    @staticmethod
+    def _angles(q: np.ndarray) -> tuple[float, float, float, float]:
+        """sin q1, cos q1, sin(q1 + q2), cos(q1 + q2)."""
+        q1, q2 = q.tolist()
+        return math.sin(q1), math.cos(q1), math.sin(q1 + q2), math.cos(q1 + q2)
+
+    def _position(self, s1: float, c1: float, s12: float, c12: float) -> np.ndarray:
+        bx, by = self.base.tolist()
+        return np.array([bx + (self.l1 * c1 + self.l2 * c12), by + (self.l1 * s1 + self.l2 * s12)])
+
+    def _jacobian(self, s1: float, c1: float, s12: float, c12: float) -> np.ndarray:
         return np.array(
             [
                 [-self.l1 * s1 - self.l2 * s12, -self.l2 * s12],
@@ -85,15 +119,13 @@ class ScaraRobot(RobotModel):
             ]
         )
 
-    def jacobian_dot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        q12 = q[0] + q[1]
-        w1, w12 = qd[0], qd[0] + qd[1]
-        s1, c1 = math.sin(q[0]), math.cos(q[0])
-        s12, c12 = math.sin(q12), math.cos(q12)
+    def _jacobian_dot(self, s1: float, c1: float, s12: float, c12: float, qd: np.ndarray) -> np.ndarray:
+        qd1, qd2 = qd.tolist()
+        w12 = qd1 + qd2
         return np.array(
             [
-                [-self.l1 * c1 * w1 - self.l2 * c12 * w12, -self.l2 * c12 * w12],
-                [-self.l1 * s1 * w1 - self.l2 * s12 * w12, -self.l2 * s12 * w12],
+                [-self.l1 * c1 * qd1 - self.l2 * c12 * w12, -self.l2 * c12 * w12],
+                [-self.l1 * s1 * qd1 - self.l2 * s12 * w12, -self.l2 * s12 * w12],
             ]
         )
 

@@ -115,19 +115,32 @@ class SpatialSurface(ConstraintSurface):
 
     def task_coordinates(self, x: np.ndarray) -> np.ndarray:
         """r = [phi; psi_1; psi_2; theta] of (4)."""
-        return np.concatenate([self.local_coordinates(self.local_position(x)), x[3:]])
+        return self._coordinates(self.local_position(x), x)
 
     def task_jacobian(self, x: np.ndarray) -> np.ndarray:
         """J_x of (6): the position block d[phi; psi]/dd E, identity on theta."""
-        jacobian = np.eye(self.dimension)
-        jacobian[:3, :3] = self.local_jacobian(self.local_position(x)) @ self.frame
-        return jacobian
+        return self._jacobian(self.local_position(x))
 
     def task_jacobian_dot(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """dJ_x/dt along xd: only the position block varies."""
+        return self._jacobian_dot(self.local_position(x), xd)
+
+    def task_frame(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """r, J_x and dJ_x/dt from one local position d."""
+        d = self.local_position(x)
+        return self._coordinates(d, x), self._jacobian(d), self._jacobian_dot(d, xd)
+
+    def _coordinates(self, d: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([self.local_coordinates(d), x[3:]])
+
+    def _jacobian(self, d: np.ndarray) -> np.ndarray:
+        jacobian = np.eye(self.dimension)
+        jacobian[:3, :3] = self.local_jacobian(d) @ self.frame
+        return jacobian
+
+    def _jacobian_dot(self, d: np.ndarray, xd: np.ndarray) -> np.ndarray:
         jacobian_dot = np.zeros((self.dimension, self.dimension))
-        local_velocity = self.frame @ xd[:3]
-        jacobian_dot[:3, :3] = self.local_jacobian_dot(self.local_position(x), local_velocity) @ self.frame
+        jacobian_dot[:3, :3] = self.local_jacobian_dot(d, self.frame @ xd[:3]) @ self.frame
         return jacobian_dot
 
     def point(self, motion_coordinates: np.ndarray) -> np.ndarray:

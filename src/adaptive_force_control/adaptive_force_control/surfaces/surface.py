@@ -51,6 +51,10 @@ class ConstraintSurface(ABC):
     def task_jacobian_dot(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """dJ_x/dt along xd, shape (n, n)."""
 
+    def task_frame(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """r, J_x and dJ_x/dt together (a surface may share one evaluation among them)."""
+        return self.task_coordinates(x), self.task_jacobian(x), self.task_jacobian_dot(x, xd)
+
     @abstractmethod
     def point(self, motion_coordinates: np.ndarray) -> np.ndarray:
         """The point x on the surface (r_f = 0) with r_p = motion_coordinates."""
@@ -59,8 +63,12 @@ class ConstraintSurface(ABC):
     def motion_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of r_p over which the surface exists."""
 
-    def friction_directions(self, x: np.ndarray, slip: np.ndarray) -> np.ndarray:
+    def friction_directions(
+        self, x: np.ndarray, slip: np.ndarray, task_jacobian: np.ndarray | None = None
+    ) -> np.ndarray:
         """W(x, slip), shape (n, m), with the friction force of (3) F_t = W diag(mu) lambda.
+
+        ``task_jacobian``: J_x(x), if the caller has it already.
 
         ``slip`` is the sliding direction in motion coordinates (a unit vector, or zero
         when the end effector does not slide). Coulomb friction on the environment acts
@@ -77,7 +85,9 @@ class ConstraintSurface(ABC):
         if not slip.any():
             return directions
         m = self.constraint_count
-        velocity_direction = small_linalg.solve(self.task_jacobian(x), np.concatenate([np.zeros(m), slip]))
+        if task_jacobian is None:
+            task_jacobian = self.task_jacobian(x)
+        velocity_direction = small_linalg.solve(task_jacobian, np.concatenate([np.zeros(m), slip]))
         sliding = velocity_direction[: self.position_dimension]
         sliding_speed = float(np.linalg.norm(sliding))
         if sliding_speed == 0.0:
@@ -107,19 +117,29 @@ class Semicircle(ConstraintSurface):
         self.radius = float(radius)
 
     def task_coordinates(self, x: np.ndarray) -> np.ndarray:
-        return np.array([np.hypot(x[0], x[1]) - self.radius, self.radius * np.arctan2(x[0], x[1])])
+        px, py = x.tolist()
+        return np.array([math.hypot(px, py) - self.radius, self.radius * math.atan2(px, py)])
 
     def task_jacobian(self, x: np.ndarray) -> np.ndarray:
-        rho2 = x[0] * x[0] + x[1] * x[1]
-        rho = np.sqrt(rho2)
-        k = self.radius / rho2
-        return np.array([[x[0] / rho, x[1] / rho], [k * x[1], -k * x[0]]])
+        return self._jacobian(*x.tolist())
 
     def task_jacobian_dot(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
-        px, py = x
-        vx, vy = xd
+        return self._jacobian_dot(*x.tolist(), *xd.tolist())
+
+    def task_frame(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        px, py = x.tolist()
+        vx, vy = xd.tolist()
+        return self.task_coordinates(x), self._jacobian(px, py), self._jacobian_dot(px, py, vx, vy)
+
+    def _jacobian(self, px: float, py: float) -> np.ndarray:
         rho2 = px * px + py * py
-        rho = np.sqrt(rho2)
+        rho = math.sqrt(rho2)
+        k = self.radius / rho2
+        return np.array([[px / rho, py / rho], [k * py, -k * px]])
+
+    def _jacobian_dot(self, px: float, py: float, vx: float, vy: float) -> np.ndarray:
+        rho2 = px * px + py * py
+        rho = math.sqrt(rho2)
         rho_dot = (px * vx + py * vy) / rho
         k = self.radius / rho2
         k_dot = -2.0 * self.radius * (px * vx + py * vy) / (rho2 * rho2)
@@ -138,7 +158,9 @@ class Semicircle(ConstraintSurface):
         half = 0.5 * np.pi * self.radius
         return np.array([-half]), np.array([half])
 
-    def friction_directions(self, x: np.ndarray, slip: np.ndarray) -> np.ndarray:
+    def friction_directions(
+        self, x: np.ndarray, slip: np.ndarray, task_jacobian: np.ndarray | None = None
+    ) -> np.ndarray:
         """Eq. (43): F_t = -[cos theta; -sin theta] mu sgn(rd_p) f_n, theta = atan2(x, y)."""
         px, py = x.tolist()
         scale = -float(slip[0]) / math.hypot(px, py)
