@@ -360,7 +360,7 @@ class MujocoPlant:
                 self._count_lost_contact(start + (index + 1) * self.timestep)
         # MuJoCo checks qpos, qvel and qacc itself (mj_checkPos/Vel/Acc): it counts a warning and resets the state
         diverged = int(data.warning.number[_STATE_WARNINGS].sum()) != warnings
-        if diverged or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        if diverged or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
             self._raise_fault(start + samples * self.sample_time)
         self._mean_force = force_sum / (samples * self.steps_per_sample)
         self.samples += samples

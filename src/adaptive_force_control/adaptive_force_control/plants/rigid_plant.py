@@ -74,7 +74,7 @@ class WorkspaceError(PlantFaultError):
     """The end effector left the part of the surface the run is defined on."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PlantMeasurement:
     """What the sensors report at one sample (SI units)."""
 
@@ -84,6 +84,23 @@ class PlantMeasurement:
     contact_force: np.ndarray  # F of (3), Cartesian, exerted by the robot on the surface
     normal_force: np.ndarray  # lambda
     applied_torque: np.ndarray  # torque held over the previous sample
+
+
+def _constrained_acceleration(
+    inertia_inverse: np.ndarray,
+    force_columns: np.ndarray,
+    rows: np.ndarray,
+    free_acceleration: np.ndarray,
+    row_acceleration: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """qdd and lambda of M qdd + A lambda = f, G qdd = c, by the Schur complement G M^-1 A.
+
+    ``free_acceleration`` is M^-1 f (the acceleration without contact), ``row_acceleration`` c:
+    G M^-1 A lambda = G M^-1 f - c, then qdd = M^-1 f - M^-1 A lambda.
+    """
+    inverse_columns = inertia_inverse @ force_columns
+    multipliers = small_linalg.solve(rows @ inverse_columns, rows @ free_acceleration - row_acceleration)
+    return free_acceleration - inverse_columns @ multipliers, multipliers
 
 
 def state_on_surface(
@@ -188,33 +205,45 @@ class ConstrainedPlant:
     def _solve(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """qdd, lambda and the contact-force directions (D^T + W diag mu) while sliding."""
         model, surface = self.model, self.surface
-        n, m = model.dof, surface.constraint_count
-        jacobian = model.jacobian(q)
-        x = model.forward_kinematics(q)
-        xd = jacobian @ qd
-        task_jacobian = surface.task_jacobian(x)
-        constraint_rows = task_jacobian[:m] @ jacobian
-        constraint_rows_dot = surface.task_jacobian_dot(x, xd)[:m] @ jacobian + task_jacobian[:m] @ model.jacobian_dot(
-            q, qd
+        m = surface.constraint_count
+        x, jacobian, jacobian_dot = model.kinematics(q, qd)
+        _, task_jacobian, task_jacobian_dot = surface.task_frame(x, jacobian @ qd)
+        normals = task_jacobian[:m]
+        constraint_rows = normals @ jacobian
+        constraint_rows_dot = task_jacobian_dot[:m] @ jacobian + normals @ jacobian_dot
+        inertia_inverse = small_linalg.inverse(model.inertia(q, self.parameters))
+        free_acceleration = inertia_inverse @ (self.torque - model.bias_forces(q, qd, self.parameters))
+        constraint_acceleration = -constraint_rows_dot @ qd
+        if not self._has_friction:
+            force_directions = normals.T
+            return (
+                *_constrained_acceleration(
+                    inertia_inverse,
+                    jacobian.T @ force_directions,
+                    constraint_rows,
+                    free_acceleration,
+                    constraint_acceleration,
+                ),
+                force_directions,
+            )
+        friction = surface.friction_directions(x, slip, task_jacobian) * self.friction
+        force_directions = normals.T + friction
+        qdd, normal = _constrained_acceleration(
+            inertia_inverse, jacobian.T @ force_directions, constraint_rows, free_acceleration, constraint_acceleration
         )
-        friction = surface.friction_directions(x, slip) * self.friction
-        force_directions = task_jacobian[:m].T + friction
-        system = np.zeros((n + m, n + m))
-        system[:n, :n] = model.inertia(q, self.parameters)
-        system[:n, n:] = jacobian.T @ force_directions
-        system[n:, :n] = constraint_rows
-        rhs = np.empty(n + m)
-        rhs[:n] = self.torque - model.bias_forces(q, qd, self.parameters)
-        rhs[n:] = -constraint_rows_dot @ qd
-        solution = np.linalg.solve(system, rhs)
-        pulling = solution[n:] > 0.0
-        if self._has_friction and not self.unilateral and pulling.any():
+        pulling = normal > 0.0
+        if not self.unilateral and pulling.any():
             # (3) is written for pressing contact (lambda < 0); a bilateral contact that pulls
             # still has friction mu |lambda| against the motion, so flip those columns.
-            force_directions = task_jacobian[:m].T + friction * np.where(pulling, -1.0, 1.0)
-            system[:n, n:] = jacobian.T @ force_directions
-            solution = np.linalg.solve(system, rhs)
-        return solution[:n], solution[n:], force_directions
+            force_directions = normals.T + friction * np.where(pulling, -1.0, 1.0)
+            qdd, normal = _constrained_acceleration(
+                inertia_inverse,
+                jacobian.T @ force_directions,
+                constraint_rows,
+                free_acceleration,
+                constraint_acceleration,
+            )
+        return qdd, normal, force_directions
 
     def _static_force(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cartesian contact force, lambda and tangential force holding the robot at rest."""
@@ -248,18 +277,13 @@ class ConstrainedPlant:
 
     def _solve_stuck(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """qdd with the contact point held, the Cartesian contact force F and lambda (2-D friction, stuck)."""
-        n, held = self.model.dof, self.surface.position_dimension
+        held = self.surface.position_dimension
         rows, rows_dot, _, task_jacobian = self._holding_rows(q, qd)
-        system = np.zeros((n + held, n + held))
-        system[:n, :n] = self.model.inertia(q, self.parameters)
-        system[:n, n:] = rows.T
-        system[n:, :n] = rows
-        rhs = np.empty(n + held)
-        rhs[:n] = self.torque - self.model.bias_forces(q, qd, self.parameters)
-        rhs[n:] = -rows_dot @ qd
-        solution = np.linalg.solve(system, rhs)
-        force = task_jacobian[:held].T @ solution[n:]
-        return solution[:n], force, self.surface.normal_force(self.model.forward_kinematics(q), force)
+        inertia_inverse = small_linalg.inverse(self.model.inertia(q, self.parameters))
+        free_acceleration = inertia_inverse @ (self.torque - self.model.bias_forces(q, qd, self.parameters))
+        qdd, multipliers = _constrained_acceleration(inertia_inverse, rows.T, rows, free_acceleration, -rows_dot @ qd)
+        force = task_jacobian[:held].T @ multipliers
+        return qdd, force, self.surface.normal_force(self.model.forward_kinematics(q), force)
 
     def _release_direction(self, q: np.ndarray, qd: np.ndarray, static_force: np.ndarray) -> np.ndarray:
         """Slip direction at the onset of 2-D sliding: d with the tangential acceleration along d."""
@@ -508,7 +532,7 @@ class ConstrainedPlant:
     def _check_contact(self, normal: np.ndarray) -> None:
         if not self.unilateral:
             return
-        if np.any(normal > CONTACT_RELEASE_TOLERANCE):
+        if (normal > CONTACT_RELEASE_TOLERANCE).any():
             raise ContactLostError(
                 self.time,
                 f"contact force lambda = {np.round(normal, 6).tolist()} N would pull the end effector "
@@ -525,7 +549,7 @@ class ConstrainedPlant:
                 f"(smallest singular value {smallest:.3g})"
             )
         motion = self.surface.task_coordinates(x)[self.surface.constraint_count :]
-        if np.any(motion < self._lower) or np.any(motion > self._upper):
+        if (motion < self._lower).any() or (motion > self._upper).any():
             raise WorkspaceError(
                 self.time,
                 f"motion coordinates r_p = {np.round(motion, 6).tolist()} m left the surface's range "
