@@ -84,6 +84,10 @@ class UnboundedController(AdaptiveForceMotionController):
 
 
 def test_inactive_bounds_are_the_gradient_law_bit_for_bit(monkeypatch):
+    """Finite bounds the estimates never reach go through the projection at every step and change
+    nothing; the default infinite bounds skip it altogether (it could not move anything)."""
+    wide = {"parameter_lower_bound": [-1e6] * 3, "parameter_upper_bound": [1e6] * 3}
+    wide |= {"friction_lower_bound": [0.0], "friction_upper_bound": [1e6]}
     scenario = load_scenario(BASELINE)
     projections = []
     original = controller_module.project_onto_bounds
@@ -93,16 +97,18 @@ def test_inactive_bounds_are_the_gradient_law_bit_for_bit(monkeypatch):
         return original(*args)
 
     monkeypatch.setattr(controller_module, "project_onto_bounds", counted)
-    bounded = run(scenario)
+    bounded = run(override_scenario(scenario, {"controller": wide}))
     steps = len(bounded.time) - 1
     assert len(projections) == 2 * steps  # beta_hat and mu_hat went through the projection at every step
+    default = run(scenario)
+    assert len(projections) == 2 * steps  # infinite bounds never entered it
 
     monkeypatch.setattr(scenario_module, "AdaptiveForceMotionController", UnboundedController)
     unbounded = run(scenario)
-    assert len(projections) == 2 * steps  # the second run never entered it
-    assert bounded.termination == unbounded.termination == "completed"
+    assert bounded.termination == default.termination == unbounded.termination == "completed"
     for name, values in bounded.series.items():
         assert np.array_equal(values, unbounded.series[name]), name
+        assert np.array_equal(default.series[name], unbounded.series[name]), name
 
 
 def test_default_bounds_are_infinite_and_reported():

@@ -67,7 +67,7 @@ class InputTopics:
     reference: str = "reference"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class LoopAnswer:
     """A torque to command, and for a computed sample what it was computed from."""
 
@@ -83,7 +83,7 @@ class LoopAnswer:
         return None if self.step is None else self.step.output
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class WatchdogAnswer:
     """What a watchdog check asks for: the safe torque, and the reason if the safe state was entered now."""
 

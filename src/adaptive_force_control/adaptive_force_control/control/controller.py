@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from functools import cached_property
 
 import numpy as np
 
@@ -75,6 +76,11 @@ class EstimateBounds:
     lower: np.ndarray
     upper: np.ndarray
 
+    @cached_property
+    def confines(self) -> bool:
+        """False when every bound is infinite: projecting onto the box then never moves an estimate."""
+        return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
 
 #: the adaptation law: the paper's gradient law, which propagates no covariance
 ESTIMATOR_LAW = "gradient (23)-(24)"
@@ -115,12 +121,18 @@ def project_onto_bounds(
     Components not adapted are returned untouched.
     """
     moved = adapted & ((estimate < bounds.lower) | (estimate > bounds.upper))
+    if not moved.any():
+        return estimate, moved
     return np.where(moved, np.clip(estimate, bounds.lower, bounds.upper), estimate), moved
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControllerSignals:
-    """The controller's internal state at one sample, for logging."""
+    """The controller's internal state at one sample, for logging.
+
+    The arrays are the controller's own for this sample, never changed afterwards (the next
+    sample makes new ones): read them, copy them to keep changing them.
+    """
 
     normal_force: np.ndarray  # lambda, from the measured force
     constraint: np.ndarray  # r_f: 0 on the surface
@@ -135,16 +147,27 @@ class ControllerSignals:
     friction_estimate: np.ndarray  # mu_hat used for this sample's torque
     slip: np.ndarray  # sgn(dr_p) used in Y_mu
     task_torque: np.ndarray  # T_r of (22)
-    q_sigma_min: float  # smallest singular value of Q (27), evaluated with the estimates
+    #: what q_sigma_min is computed from, when it is asked for: model, kinematics, beta_hat, K_f, G_f
+    inertia_diagnostic: tuple
+
+    @property
+    def q_sigma_min(self) -> float:
+        """Smallest singular value of Q (27), evaluated with the estimates (computed on each access)."""
+        model, kin, parameter_estimate, force_gain, force_feedback_gain = self.inertia_diagnostic
+        inertia_estimate = task_inertia(model, kin, parameter_estimate)
+        zero_friction_error = np.zeros((len(kin.r), len(force_gain)))
+        return small_linalg.smallest_singular_value(
+            q_matrix(inertia_estimate, inertia_estimate, zero_friction_error, force_gain, force_feedback_gain)
+        )
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlOutput:
     torque: np.ndarray  # joint torque tau = J_q^T T_r
     signals: ControllerSignals
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Measurement:
     """Controller input at one sample."""
 
@@ -251,8 +274,7 @@ class AdaptiveForceMotionController:
 
         # (18) s = [K_f int e_f; de_p + D e_p], (19) reference velocity and acceleration.
         s_f = g.force_gain * self.force_error_integral
-        s_p = motion_error_rate + g.motion_error_gain * motion_error
-        s = np.concatenate([s_f, s_p])
+        s = np.concatenate([s_f, motion_error_rate + g.motion_error_gain * motion_error])
         z_r = np.concatenate([-s_f, reference.motion_velocity - g.motion_error_gain * motion_error])
         z_v = np.concatenate(
             [
@@ -279,25 +301,21 @@ class AdaptiveForceMotionController:
         task_torque[m:] -= g.position_gain * motion_error
         torque = kin.joint_task_jacobian.T @ task_torque
 
-        inertia_estimate = task_inertia(self.model, kin, self.parameter_estimate)
-        q_sigma_min = small_linalg.smallest_singular_value(
-            q_matrix(inertia_estimate, inertia_estimate, np.zeros((len(s), m)), g.force_gain, g.force_feedback_gain)
-        )
         signals = ControllerSignals(
             normal_force=normal_force,
-            constraint=kin.r[:m].copy(),
+            constraint=kin.r[:m],
             force_error=force_error,
-            force_error_integral=self.force_error_integral.copy(),
-            motion=kin.motion.copy(),
-            motion_velocity=kin.motion_velocity.copy(),
+            force_error_integral=self.force_error_integral,
+            motion=kin.motion,
+            motion_velocity=kin.motion_velocity,
             motion_error=motion_error,
             motion_error_rate=motion_error_rate,
             sliding_vector=s,
-            parameter_estimate=self.parameter_estimate.copy(),
-            friction_estimate=self.friction_estimate.copy(),
+            parameter_estimate=self.parameter_estimate,
+            friction_estimate=self.friction_estimate,
             slip=slip,
             task_torque=task_torque,
-            q_sigma_min=q_sigma_min,
+            inertia_diagnostic=(self.model, kin, self.parameter_estimate, g.force_gain, g.force_feedback_gain),
         )
         self._pending_rates = self._rates(force_error, y_beta, y_mu, s)
         return ControlOutput(torque, signals)
@@ -383,14 +401,14 @@ class AdaptiveForceMotionController:
             return
         if beta_rate is not None:
             self.parameter_estimate = self.parameter_estimate + interval * beta_rate
-            if self.parameter_bounds is not None:
+            if self.parameter_bounds is not None and self.parameter_bounds.confines:
                 self.parameter_estimate, moved = project_onto_bounds(
                     self.parameter_estimate, self.parameter_bounds, self.estimated_parameters
                 )
                 self._parameter_clip_count += moved
         if mu_rate is not None:
             self.friction_estimate = self.friction_estimate + interval * mu_rate
-            if self.friction_bounds is not None:
+            if self.friction_bounds is not None and self.friction_bounds.confines:
                 self.friction_estimate, moved = project_onto_bounds(
                     self.friction_estimate, self.friction_bounds, np.ones(self.m, dtype=bool)
                 )

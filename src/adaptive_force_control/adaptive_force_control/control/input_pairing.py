@@ -37,7 +37,7 @@ class Level(IntEnum):
     ERROR = 2
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PairedSample(Generic[State, Wrench]):
     """What to compute: a state with its wrench and reference, and the interval to integrate."""
 

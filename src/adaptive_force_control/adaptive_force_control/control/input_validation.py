@@ -66,7 +66,7 @@ def joint_state_values(
 
 def check_joint_values(q: np.ndarray, qd: np.ndarray, limits: InputLimits) -> None:
     """Finite, and within the joint position and speed a robot can have."""
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+    if not (np.isfinite(q).all() and np.isfinite(qd).all()):
         raise RejectedInputError("non_finite", f"joint state is not finite (q = {q.tolist()}, dq/dt = {qd.tolist()})")
     if np.max(np.abs(q)) > limits.max_joint_position:
         raise RejectedInputError(
@@ -105,7 +105,7 @@ def wrench_force(
             "size", f"wrench has {len(force)} force and {len(torque)} torque components (needs 3 and 3)"
         )
     values = np.array([*force, *torque], dtype=float)
-    if not np.all(np.isfinite(values)):
+    if not np.isfinite(values).all():
         raise RejectedInputError("non_finite", f"wrench is not finite ({values.tolist()})")
     largest = float(np.max(np.abs(values[:3])))  # (a norm of 1e300 would overflow)
     magnitude = largest if largest > limits.max_force else float(np.linalg.norm(values[:3]))
@@ -144,14 +144,14 @@ def check_reference(
 ) -> None:
     """r_pd on the surface and lambda_d pressing (negative) within the contact-force limit."""
     lower, upper = motion_limits
-    if np.any(trajectory.motion < lower) or np.any(trajectory.motion > upper):
+    if (trajectory.motion < lower).any() or (trajectory.motion > upper).any():
         raise RejectedInputError(
             "out_of_range",
             f"r_pd reaches {trajectory.motion.min():.6g} .. {trajectory.motion.max():.6g}, off the surface's "
             f"range [{lower.tolist()}, {upper.tolist()}]",
         )
     force = trajectory.normal_force
-    if np.any(force > 0.0) or np.any(force < -max_contact_force):
+    if (force > 0.0).any() or (force < -max_contact_force).any():
         raise RejectedInputError(
             "out_of_range",
             f"lambda_d reaches {force.min():.6g} .. {force.max():.6g} N; it must press (<= 0) within the "
@@ -164,9 +164,9 @@ def check_command(torque: Sequence[float], joint_count: int, effort_limits: np.n
     values = np.array(torque, dtype=float)
     if values.shape != (joint_count,):
         raise RejectedInputError("size", f"command has {values.size} torques, expected {joint_count}")
-    if not np.all(np.isfinite(values)):
+    if not np.isfinite(values).all():
         raise RejectedInputError("non_finite", f"command is not finite ({values.tolist()})")
-    if np.any(np.abs(values) > effort_limits):
+    if (np.abs(values) > effort_limits).any():
         raise RejectedInputError(
             "out_of_range", f"command {values.tolist()} N m is beyond the effort limits {effort_limits.tolist()} N m"
         )

@@ -53,7 +53,7 @@ class SafetyLimits:
     resume_samples: int  # fault-free samples before control resumes
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class SupervisedTorque:
     torque: np.ndarray  # what to command
     controlling: bool  # False: the safe torque
@@ -89,19 +89,19 @@ class SafetySupervisor:
     def contact_fault(self, normal_force: np.ndarray, constraint: np.ndarray) -> tuple[str, str] | None:
         """(kind, sentence) of a contact fault at this sample, or None; tracks the contact state."""
         limits = self.limits
-        pressing = bool(np.all(normal_force <= -limits.contact_threshold))
+        pressing = bool((normal_force <= -limits.contact_threshold).all())
         # while safe the safe torque releases the contact: the check is armed again once control resumes
         if self.fault is None:
             if self.contact is not ContactState.IN_CONTACT and pressing:
                 self.contact = ContactState.IN_CONTACT
-            elif self.contact is ContactState.IN_CONTACT and np.any(normal_force >= 0.0):
+            elif self.contact is ContactState.IN_CONTACT and (normal_force >= 0.0).any():
                 self.contact = ContactState.LOST
-        if np.any(np.abs(normal_force) > limits.contact_force):
+        if (np.abs(normal_force) > limits.contact_force).any():
             return "contact_force", (
                 f"contact force lambda = {np.round(normal_force, 3).tolist()} N beyond the limit "
                 f"{limits.contact_force:g} N"
             )
-        if np.any(np.abs(constraint) > limits.constraint_tolerance):
+        if (np.abs(constraint) > limits.constraint_tolerance).any():
             return "off_surface", (
                 f"off the surface: r_f = {np.round(constraint, 6).tolist()} m beyond {limits.constraint_tolerance:g} m"
             )
@@ -122,9 +122,9 @@ class SafetySupervisor:
         faults = list(faults)
         if law_torque is None and not faults:
             faults.append(("law", "the law gave no torque"))
-        if not faults and not np.all(np.isfinite(law_torque)):
+        if not faults and not np.isfinite(law_torque).all():
             faults.append(("law", f"the law gave a torque that is not finite ({law_torque.tolist()})"))
-        if not faults and limits.torque_action is TorqueLimitAction.STOP and np.any(np.abs(law_torque) > limits.torque):
+        if not faults and limits.torque_action is TorqueLimitAction.STOP and (np.abs(law_torque) > limits.torque).any():
             faults.append(
                 (
                     "torque_limit",
@@ -147,14 +147,14 @@ class SafetySupervisor:
             return SupervisedTorque(self.previous, False, False, entered, resumed)
         torque = np.array(law_torque, dtype=float)
         limited = False
-        if self.previous is not None and np.any(limits.torque_rate > 0.0):
+        if self.previous is not None and (limits.torque_rate > 0.0).any():
             step = np.where(limits.torque_rate > 0.0, limits.torque_rate * interval, np.inf)
             clipped = np.clip(torque, self.previous - step, self.previous + step)
-            if not np.array_equal(clipped, torque):
+            if (clipped != torque).any():
                 self.counts.rate_limited += 1
                 limited, torque = True, clipped
         saturated = np.clip(torque, -limits.torque, limits.torque)
-        if not np.array_equal(saturated, torque):
+        if (saturated != torque).any():
             self.counts.saturated += 1
             limited, torque = True, saturated
         self.previous = torque

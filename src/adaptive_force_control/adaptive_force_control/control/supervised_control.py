@@ -61,7 +61,7 @@ class ResumeBlend:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class SupervisedStep:
     command: SupervisedTorque
     output: ControlOutput | None  # None: the law could not run at this sample

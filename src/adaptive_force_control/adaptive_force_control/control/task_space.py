@@ -7,6 +7,7 @@ any n joints and m constraints. Matrices that depend on beta are returned per pa
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,9 +21,9 @@ class SingularJacobianError(RuntimeError):
     """J_q of (6) is singular (or nearly so) at the current configuration."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TaskKinematics:
-    """Kinematic quantities of (4)-(6) at one joint state."""
+    """Kinematic quantities of (4)-(6) at one joint state (read, never changed, by its users)."""
 
     q: np.ndarray
     qd: np.ndarray
@@ -57,25 +58,23 @@ def task_kinematics(
     min_singular_value: float = 1e-6,
 ) -> TaskKinematics:
     """Evaluate (4)-(6): r, dr/dt = J_q dq/dt, J_q = J_x J and its time derivative."""
-    jacobian = model.jacobian(q)
-    x = model.forward_kinematics(q)
+    x, jacobian, jacobian_dot = model.kinematics(q, qd)
     xd = jacobian @ qd
-    task_jacobian = surface.task_jacobian(x)
+    r, task_jacobian, task_jacobian_dot = surface.task_frame(x, xd)
     jq = task_jacobian @ jacobian
-    smallest = small_linalg.smallest_singular_value(jq)
-    if smallest < min_singular_value:
+    jq_inv, smallest = small_linalg.conditioned_inverse(jq, min_singular_value)
+    if jq_inv is None:
         raise SingularJacobianError(
             f"J_q is singular at q = {np.round(q, 6).tolist()} "
             f"(smallest singular value {smallest:.3g} < {min_singular_value:.3g})"
         )
-    jq_inv = small_linalg.inverse(jq)
-    jq_dot = surface.task_jacobian_dot(x, xd) @ jacobian + task_jacobian @ model.jacobian_dot(q, qd)
+    jq_dot = task_jacobian_dot @ jacobian + task_jacobian @ jacobian_dot
     return TaskKinematics(
         q=q,
         qd=qd,
         x=x,
         xd=xd,
-        r=surface.task_coordinates(x),
+        r=r,
         rd=jq @ qd,
         jacobian=jacobian,
         task_jacobian=task_jacobian,
@@ -114,7 +113,7 @@ def gravity_basis(model: RobotModel, kin: TaskKinematics) -> np.ndarray:
 
 def friction_matrix(surface: ConstraintSurface, kin: TaskKinematics, mu: np.ndarray, slip: np.ndarray) -> np.ndarray:
     """B(mu, r, dr) = J_x^-T L^T of (9), with L^T = W diag(mu) from (3); shape (n, m)."""
-    return kin.task_jacobian_inv.T @ (surface.friction_directions(kin.x, slip) * mu)
+    return kin.task_jacobian_inv.T @ (surface.friction_directions(kin.x, slip, kin.task_jacobian) * mu)
 
 
 def augmented_inertia(inertia: np.ndarray, force_gain: np.ndarray, force_feedback_gain: np.ndarray) -> np.ndarray:
@@ -167,26 +166,30 @@ def parameter_regressor(
     (I + G_f) lambda_d and is kept out of the regressor), and B'_m = -[0; M_21 K_f] of (11).
     H_beta and C_h are M(r) and C(r, dr) with their upper-left m x m blocks removed, so
     Y_beta = Y(z_v, z_r) minus, in the first m rows, Y([z_vf; 0], [z_rf; 0]), and minus, in
-    the other rows, the regressor of M(r) [K_f lambda; 0] (task_regressor for each).
+    the other rows, the regressor of M(r) [K_f lambda; 0]. Y is linear in its two vector
+    arguments (and g does not depend on them), so each row block is one task_regressor:
+    the first m rows of Y([0; z_vp], [0; z_rp]) and the others of Y(z_v - [K_f lambda; 0], z_r).
     """
     m = len(force_gain)
-    constraint_part = np.zeros_like(z_v)
-    constraint_part[:m] = z_v[:m]
-    constraint_velocity = np.zeros_like(z_r)
-    constraint_velocity[:m] = z_r[:m]
-    force_part = np.zeros_like(z_v)
-    force_part[:m] = force_gain * normal_force
-    y = task_regressor(model, kin, z_v, z_r)
-    y[:m] -= task_regressor(model, kin, constraint_part, constraint_velocity, gravity=False)[:m]
-    y[m:] -= task_regressor(model, kin, force_part, np.zeros_like(z_r), gravity=False)[m:]
-    return y
+    motion_acceleration = z_v.copy()
+    motion_acceleration[:m] = 0.0
+    motion_velocity = z_r.copy()
+    motion_velocity[:m] = 0.0
+    acceleration = z_v.copy()
+    acceleration[:m] -= force_gain * normal_force
+    return np.concatenate(
+        [
+            task_regressor(model, kin, motion_acceleration, motion_velocity)[:m],
+            task_regressor(model, kin, acceleration, z_r)[m:],
+        ]
+    )
 
 
 def friction_regressor(
     surface: ConstraintSurface, kin: TaskKinematics, slip: np.ndarray, normal_force: np.ndarray
 ) -> np.ndarray:
     """Y_mu of (16), shape (n, m): B(mu, r, dr) lambda = Y_mu mu."""
-    return kin.task_jacobian_inv.T @ (surface.friction_directions(kin.x, slip) * normal_force)
+    return kin.task_jacobian_inv.T @ (surface.friction_directions(kin.x, slip, kin.task_jacobian) * normal_force)
 
 
 def slip_direction(motion_velocity: np.ndarray, deadband: float = 0.0) -> np.ndarray:
@@ -194,7 +197,7 @@ def slip_direction(motion_velocity: np.ndarray, deadband: float = 0.0) -> np.nda
 
     Zero (sgn(0) = 0) when the speed is not above ``deadband``.
     """
-    speed = float(np.linalg.norm(motion_velocity))
+    speed = math.hypot(*motion_velocity.tolist())
     if speed <= deadband:
         return np.zeros_like(motion_velocity)
     return motion_velocity / speed

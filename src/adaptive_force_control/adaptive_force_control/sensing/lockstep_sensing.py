@@ -26,7 +26,7 @@ from adaptive_force_control.sensing.sensor_frames import contact_force_from_sens
 from adaptive_force_control.trajectories.reference_trajectory import NS
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class SensedSample:
     """One sample the controller computes: its measurement, when, and over which interval."""
 

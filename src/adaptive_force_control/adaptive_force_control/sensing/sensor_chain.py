@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Reading:
     """One message of a stream: the stamp of its sampling, its (corrupted) values, and what the
     caller attached to it at sampling (e.g. the plant's true measurement, for logging)."""
@@ -60,6 +60,8 @@ class SensorChannel:
         self.noise_rng = noise_rng
         self.drop_rng = drop_rng
         self.offset = np.zeros_like(self.bias)  # what the last tare subtracts
+        self._shift = self.bias - self.offset  # added to every reading
+        self._shifted = bool(self._shift.any())
         self._noisy = bool(np.any(self.noise_std > 0.0))
         self._line: deque[_Sampled] = deque()
         self.dropped = 0  # messages lost so far
@@ -67,16 +69,12 @@ class SensorChannel:
     @property
     def enabled(self) -> bool:
         """Whether the channel changes anything (the tare counts once it has removed something)."""
-        return self._noisy or self.delay > 0 or self.drop_probability > 0.0 or bool(np.any(self._shift() != 0.0))
-
-    def _shift(self) -> np.ndarray:
-        return self.bias - self.offset
+        return self._noisy or self.delay > 0 or self.drop_probability > 0.0 or self._shifted
 
     def corrupt(self, values: np.ndarray) -> np.ndarray:
         """The reading of true ``values`` at sampling: + bias - tare offset + noise (unchanged when all off)."""
-        shift = self._shift()
-        if np.any(shift != 0.0):
-            values = values + shift
+        if self._shifted:
+            values = values + self._shift
         if self._noisy:
             values = values + self.noise_std * self.noise_rng.standard_normal(values.shape)
         return values
@@ -101,6 +99,8 @@ class SensorChannel:
         would; it removes the bias only if the true load was zero at that moment.
         """
         self.offset = self.bias + np.asarray(true_values, dtype=float)
+        self._shift = self.bias - self.offset
+        self._shifted = bool(self._shift.any())
 
 
 @dataclass(frozen=True)

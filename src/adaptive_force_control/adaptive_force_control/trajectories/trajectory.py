@@ -45,7 +45,7 @@ class Harmonics:
         return out
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Reference:
     """The reference at one sample time."""
 
