@@ -103,6 +103,35 @@ def _constrained_acceleration(
     return free_acceleration - inverse_columns @ multipliers, multipliers
 
 
+@dataclass(slots=True)
+class _StageDynamics:
+    """What (1) with the sliding contact needs at one state, apart from the torque (see _solve)."""
+
+    q: np.ndarray  # the state it was evaluated at (compared by identity)
+    qd: np.ndarray
+    slip: np.ndarray
+    inertia_inverse: np.ndarray  # M(q)^-1
+    bias: np.ndarray  # C(q, qd) qd + g(q)
+    jacobian: np.ndarray  # J(q)
+    normals: np.ndarray  # D, the constraint rows of J_x
+    constraint_rows: np.ndarray  # J_qf = D J
+    row_acceleration: np.ndarray  # -dJ_qf/dt qd
+    friction: np.ndarray  # W diag(mu), zero without friction
+
+    def solve(self, torque: np.ndarray, friction_sign: np.ndarray | float = 1.0) -> tuple[np.ndarray, ...]:
+        """qdd, lambda and the force directions D^T + W diag(mu) (friction columns times ``friction_sign``)."""
+        force_directions = self.normals.T + self.friction * friction_sign
+        free_acceleration = self.inertia_inverse @ (torque - self.bias)
+        qdd, normal = _constrained_acceleration(
+            self.inertia_inverse,
+            self.jacobian.T @ force_directions,
+            self.constraint_rows,
+            free_acceleration,
+            self.row_acceleration,
+        )
+        return qdd, normal, force_directions
+
+
 def state_on_surface(
     model: RobotModel,
     surface: ConstraintSurface,
@@ -169,6 +198,8 @@ class ConstrainedPlant:
         self.qd = np.asarray(velocity, dtype=float).copy()
         self.torque = np.zeros(model.dof) if initial_torque is None else np.asarray(initial_torque, dtype=float)
         self.max_constraint_drift = 0.0
+        self._stage: _StageDynamics | None = None  # see _solve
+        self._geometry_memo: tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         self.reversals: list[float] = []  # times the sliding velocity reached zero (with friction)
         self._lower, self._upper = surface.motion_limits()
         self._check_configuration()
@@ -203,47 +234,43 @@ class ConstrainedPlant:
 
     # ----------------------------------------------------------------------- dynamics
     def _solve(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """qdd, lambda and the contact-force directions (D^T + W diag mu) while sliding."""
+        """qdd, lambda and the contact-force directions (D^T + W diag mu) while sliding, under self.torque.
+
+        The torque-free part is kept for the last state: measure() and the first RK4 stage of the
+        next step() evaluate the same state (the same arrays) under two torques.
+        """
+        stage = self._stage
+        if stage is None or stage.q is not q or stage.qd is not qd or stage.slip is not slip:
+            stage = self._stage = self._stage_dynamics(q, qd, slip)
+        qdd, normal, force_directions = stage.solve(self.torque)
+        if self._has_friction and not self.unilateral:
+            pulling = normal > 0.0
+            if pulling.any():
+                # (3) is written for pressing contact (lambda < 0); a bilateral contact that pulls
+                # still has friction mu |lambda| against the motion, so flip those columns.
+                qdd, normal, force_directions = stage.solve(self.torque, np.where(pulling, -1.0, 1.0))
+        return qdd, normal, force_directions
+
+    def _stage_dynamics(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> _StageDynamics:
         model, surface = self.model, self.surface
         m = surface.constraint_count
         x, jacobian, jacobian_dot = model.kinematics(q, qd)
         _, task_jacobian, task_jacobian_dot = surface.task_frame(x, jacobian @ qd)
         normals = task_jacobian[:m]
-        constraint_rows = normals @ jacobian
         constraint_rows_dot = task_jacobian_dot[:m] @ jacobian + normals @ jacobian_dot
-        inertia_inverse = small_linalg.inverse(model.inertia(q, self.parameters))
-        free_acceleration = inertia_inverse @ (self.torque - model.bias_forces(q, qd, self.parameters))
-        constraint_acceleration = -constraint_rows_dot @ qd
-        if not self._has_friction:
-            force_directions = normals.T
-            return (
-                *_constrained_acceleration(
-                    inertia_inverse,
-                    jacobian.T @ force_directions,
-                    constraint_rows,
-                    free_acceleration,
-                    constraint_acceleration,
-                ),
-                force_directions,
-            )
-        friction = surface.friction_directions(x, slip, task_jacobian) * self.friction
-        force_directions = normals.T + friction
-        qdd, normal = _constrained_acceleration(
-            inertia_inverse, jacobian.T @ force_directions, constraint_rows, free_acceleration, constraint_acceleration
+        friction = surface.friction_directions(x, slip, task_jacobian) * self.friction if self._has_friction else 0.0
+        return _StageDynamics(
+            q,
+            qd,
+            slip,
+            small_linalg.inverse(model.inertia(q, self.parameters)),
+            model.bias_forces(q, qd, self.parameters),
+            jacobian,
+            normals,
+            normals @ jacobian,
+            -constraint_rows_dot @ qd,
+            friction,
         )
-        pulling = normal > 0.0
-        if not self.unilateral and pulling.any():
-            # (3) is written for pressing contact (lambda < 0); a bilateral contact that pulls
-            # still has friction mu |lambda| against the motion, so flip those columns.
-            force_directions = normals.T + friction * np.where(pulling, -1.0, 1.0)
-            qdd, normal = _constrained_acceleration(
-                inertia_inverse,
-                jacobian.T @ force_directions,
-                constraint_rows,
-                free_acceleration,
-                constraint_acceleration,
-            )
-        return qdd, normal, force_directions
 
     def _static_force(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cartesian contact force, lambda and tangential force holding the robot at rest."""
@@ -505,10 +532,22 @@ class ConstrainedPlant:
         return motion_velocity / speed
 
     # ------------------------------------------------------------ constraint and checks
-    def _constraint_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _geometry(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """r(q), J_x and J_q = J_x J at a configuration; kept for the last q (compared by identity),
+        which the projection at the end of a step and the configuration check share."""
+        memo = self._geometry_memo
+        if memo is not None and memo[0] is q:
+            return memo[1]
         x = self.model.forward_kinematics(q)
+        task_jacobian = self.surface.task_jacobian(x)
+        geometry = self.surface.task_coordinates(x), task_jacobian, task_jacobian @ self.model.jacobian(q)
+        self._geometry_memo = (q, geometry)
+        return geometry
+
+    def _constraint_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = self.surface.constraint_count
-        return self.surface.task_coordinates(x)[:m], self.surface.task_jacobian(x)[:m] @ self.model.jacobian(q)
+        r, _, jq = self._geometry(q)
+        return r[:m], jq[:m]
 
     def _project_position(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gauss-Newton projection of q onto Phi(x(q)) = 0, and the constraint rows J_qf there.
@@ -516,9 +555,9 @@ class ConstrainedPlant:
         Records the drift it removed.
         """
         phi, rows = self._constraint_rows(q)
-        self.max_constraint_drift = max(self.max_constraint_drift, float(np.max(np.abs(phi))))
+        self.max_constraint_drift = max(self.max_constraint_drift, float(np.abs(phi).max()))
         for _ in range(_MAX_PROJECTION_ITERATIONS):
-            if float(np.max(np.abs(phi))) <= _PROJECTION_TOLERANCE:
+            if float(np.abs(phi).max()) <= _PROJECTION_TOLERANCE:
                 break
             q = q - rows.T @ small_linalg.solve(rows @ rows.T, phi)
             phi, rows = self._constraint_rows(q)
@@ -540,15 +579,14 @@ class ConstrainedPlant:
             )
 
     def _check_configuration(self) -> None:
-        x = self.model.forward_kinematics(self.q)
-        jq = self.surface.task_jacobian(x) @ self.model.jacobian(self.q)
+        r, _, jq = self._geometry(self.q)
         smallest = small_linalg.smallest_singular_value(jq)
         if smallest < self.min_singular_value:
             raise SingularJacobianError(
                 f"t = {self.time:.4f} s: J_q is singular at q = {np.round(self.q, 6).tolist()} "
                 f"(smallest singular value {smallest:.3g})"
             )
-        motion = self.surface.task_coordinates(x)[self.surface.constraint_count :]
+        motion = r[self.surface.constraint_count :]
         if (motion < self._lower).any() or (motion > self._upper).any():
             raise WorkspaceError(
                 self.time,
