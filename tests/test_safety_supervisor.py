@@ -99,15 +99,15 @@ def test_saturation_clips_exactly_to_the_limit_and_counts():
     """A torque beyond +-limit is clipped to exactly +-limit and counted; one at or within the limit
     passes unchanged and uncounted."""
     supervisor = SafetySupervisor(limits())
-    clipped = supervisor.supervise(np.array([12.0, -7.0]), [], SAFE, INTERVAL)
+    clipped = supervisor.supervise(np.array([12.0, -7.0]), [], lambda: SAFE, INTERVAL)
     assert clipped.torque.tolist() == [10.0, -5.0]
     assert clipped.limited
     assert clipped.controlling
     for torque in ([10.0, -5.0], [-3.0, 4.5]):
-        command = supervisor.supervise(np.array(torque), [], SAFE, INTERVAL)
+        command = supervisor.supervise(np.array(torque), [], lambda: SAFE, INTERVAL)
         assert command.torque.tolist() == torque
         assert not command.limited
-    supervisor.supervise(np.array([0.0, 1e300]), [], SAFE, INTERVAL)
+    supervisor.supervise(np.array([0.0, 1e300]), [], lambda: SAFE, INTERVAL)
     assert supervisor.counts.saturated == 2
     assert supervisor.controlling
 
@@ -116,8 +116,8 @@ def test_stop_action_enters_the_safe_state_with_the_safe_torque():
     """With torque_action = stop a torque within the limits passes, one beyond them starts the safe
     state: the safe torque is commanded and the entry counted under torque_limit."""
     supervisor = SafetySupervisor(limits(torque_action=TorqueLimitAction.STOP))
-    assert supervisor.supervise(np.array([10.0, -5.0]), [], SAFE, INTERVAL).torque.tolist() == [10.0, -5.0]
-    command = supervisor.supervise(np.array([10.0, -5.5]), [], SAFE, INTERVAL)
+    assert supervisor.supervise(np.array([10.0, -5.0]), [], lambda: SAFE, INTERVAL).torque.tolist() == [10.0, -5.0]
+    command = supervisor.supervise(np.array([10.0, -5.5]), [], lambda: SAFE, INTERVAL)
     assert not command.controlling
     assert command.torque.tolist() == SAFE.tolist()
     assert "beyond the limits" in command.entered
@@ -131,7 +131,7 @@ def test_rate_limit_bounds_the_change_per_sample_exactly():
     torque; a joint with rate 0 is not limited; the first sample has no previous torque to limit from."""
     supervisor = SafetySupervisor(limits(torque_rate=np.array([64.0, 0.0])))
     laws = [[8.0, 0.0], [9.5, 4.0], [3.0, -4.0], [3.0, -4.0], [7.25, 5.0], [20.0, 5.0]]
-    commanded = [supervisor.supervise(np.array(law), [], SAFE, INTERVAL).torque.tolist() for law in laws]
+    commanded = [supervisor.supervise(np.array(law), [], lambda: SAFE, INTERVAL).torque.tolist() for law in laws]
     assert commanded == [[8.0, 0.0], [9.0, 4.0], [8.0, -4.0], [7.0, -4.0], [7.25, 5.0], [8.25, 5.0]]
     assert supervisor.counts.rate_limited == 4
     assert supervisor.counts.saturated == 0
@@ -140,8 +140,8 @@ def test_rate_limit_bounds_the_change_per_sample_exactly():
 def test_rate_limit_then_saturation():
     """A rate-limited torque beyond the limit is saturated too (both counted)."""
     supervisor = SafetySupervisor(limits(torque_rate=np.array([64.0, 64.0])))
-    supervisor.supervise(np.array([9.5, 0.0]), [], SAFE, INTERVAL)
-    assert supervisor.supervise(np.array([20.0, 0.5]), [], SAFE, INTERVAL).torque.tolist() == [10.0, 0.5]
+    supervisor.supervise(np.array([9.5, 0.0]), [], lambda: SAFE, INTERVAL)
+    assert supervisor.supervise(np.array([20.0, 0.5]), [], lambda: SAFE, INTERVAL).torque.tolist() == [10.0, 0.5]
     assert (supervisor.counts.rate_limited, supervisor.counts.saturated) == (1, 1)
 
 
@@ -150,14 +150,14 @@ def test_resumed_control_is_rate_limited_from_the_safe_torque(entry):
     """The safe state ends with a sample that still commands the safe torque; at the next the torque moves
     at most rate x interval from it, whether the safe state began at a sample or by enter_safe (a watchdog)."""
     supervisor = SafetySupervisor(limits(torque_rate=np.array([64.0, 64.0]), resume_samples=1))
-    supervisor.supervise(np.array([4.0, 4.0]), [], SAFE, INTERVAL)
+    supervisor.supervise(np.array([4.0, 4.0]), [], lambda: SAFE, INTERVAL)
     if entry == "watchdog":
         supervisor.enter_safe("stale_state", "no joint state")
     else:
-        supervisor.supervise(np.array([4.0, 4.0]), [("stale_wrench", "no wrench")], SAFE, INTERVAL)
-    last_safe = supervisor.supervise(np.array([4.0, 4.0]), [], SAFE, INTERVAL)
+        supervisor.supervise(np.array([4.0, 4.0]), [("stale_wrench", "no wrench")], lambda: SAFE, INTERVAL)
+    last_safe = supervisor.supervise(np.array([4.0, 4.0]), [], lambda: SAFE, INTERVAL)
     assert last_safe.resumed and not last_safe.controlling and last_safe.torque.tolist() == SAFE.tolist()
-    first = supervisor.supervise(np.array([4.0, 4.0]), [], SAFE, INTERVAL)
+    first = supervisor.supervise(np.array([4.0, 4.0]), [], lambda: SAFE, INTERVAL)
     assert first.controlling
     assert first.torque.tolist() == [1.5, 0.75]
 
@@ -166,7 +166,7 @@ def test_resumed_control_is_rate_limited_from_the_safe_torque(entry):
 def test_non_finite_law_torque_enters_the_safe_state(bad):
     """A law torque that is not finite is never commanded: safe torque, entry counted under law."""
     supervisor = SafetySupervisor(limits())
-    command = supervisor.supervise(np.array([1.0, bad]), [], SAFE, INTERVAL)
+    command = supervisor.supervise(np.array([1.0, bad]), [], lambda: SAFE, INTERVAL)
     assert not command.controlling
     assert command.torque.tolist() == SAFE.tolist()
     assert "not finite" in command.entered
@@ -176,7 +176,7 @@ def test_non_finite_law_torque_enters_the_safe_state(bad):
 def test_missing_law_torque_enters_the_safe_state():
     """No law torque (the law could not run) is a law fault."""
     supervisor = SafetySupervisor(limits())
-    command = supervisor.supervise(None, [], SAFE, INTERVAL)
+    command = supervisor.supervise(None, [], lambda: SAFE, INTERVAL)
     assert command.entered == "the law gave no torque"
     assert supervisor.counts.entries == {"law": 1}
 

@@ -20,6 +20,7 @@ controlling, and brings the reference back smoothly when control resumes.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -113,11 +114,11 @@ class SafetySupervisor:
         self,
         law_torque: np.ndarray | None,
         faults: list[tuple[str, str]],
-        safe_torque: np.ndarray,
+        safe_torque: Callable[[], np.ndarray],
         interval: float,
     ) -> SupervisedTorque:
         """This sample's command from the law's torque (None: the law could not run) and the faults
-        found at this sample, each (kind, sentence)."""
+        found at this sample, each (kind, sentence); ``safe_torque`` is called only in the safe state."""
         limits = self.limits
         faults = list(faults)
         if law_torque is None and not faults:
@@ -143,7 +144,7 @@ class SafetySupervisor:
                 self.fault, resumed = None, True
         if self.fault is not None or resumed:
             self.counts.safe_samples += 1
-            self.previous = np.array(safe_torque, dtype=float)
+            self.previous = np.array(safe_torque(), dtype=float)
             return SupervisedTorque(self.previous, False, False, entered, resumed)
         torque = np.array(law_torque, dtype=float)
         limited = False

@@ -119,7 +119,7 @@ class SupervisedController:
             if contact is not None:
                 found.append(contact)
         period = self.controller.sample_time if interval is None else interval
-        command = self.supervisor.supervise(law_torque, found, self.safe_torque(measurement.position), period)
+        command = self.supervisor.supervise(law_torque, found, lambda: self.safe_torque(measurement.position), period)
         if not command.controlling:
             self.controller.discard_pending_rates()
             self.blend = None
