@@ -86,21 +86,30 @@ class PlantMeasurement:
     applied_torque: np.ndarray  # torque held over the previous sample
 
 
-def _constrained_acceleration(
-    inertia_inverse: np.ndarray,
-    force_columns: np.ndarray,
-    rows: np.ndarray,
-    free_acceleration: np.ndarray,
-    row_acceleration: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """qdd and lambda of M qdd + A lambda = f, G qdd = c, by the Schur complement G M^-1 A.
+@dataclass(slots=True)
+class _ConstrainedSystem:
+    """M qdd + A lambda = f, G qdd = c at one state, for any f: by the Schur complement S = G M^-1 A,
+    lambda = S^-1 (G M^-1 f - c), then qdd = M^-1 f - M^-1 A lambda."""
 
-    ``free_acceleration`` is M^-1 f (the acceleration without contact), ``row_acceleration`` c:
-    G M^-1 A lambda = G M^-1 f - c, then qdd = M^-1 f - M^-1 A lambda.
-    """
-    inverse_columns = inertia_inverse @ force_columns
-    multipliers = small_linalg.solve(rows @ inverse_columns, rows @ free_acceleration - row_acceleration)
-    return free_acceleration - inverse_columns @ multipliers, multipliers
+    inertia_inverse: np.ndarray  # M^-1
+    inverse_columns: np.ndarray  # M^-1 A
+    rows: np.ndarray  # G
+    schur_inverse: np.ndarray  # (G M^-1 A)^-1
+    row_acceleration: np.ndarray  # c
+
+    @classmethod
+    def of(
+        cls, inertia_inverse: np.ndarray, columns: np.ndarray, rows: np.ndarray, row_acceleration: np.ndarray
+    ) -> _ConstrainedSystem:
+        inverse_columns = inertia_inverse @ columns
+        schur_inverse = small_linalg.inverse(rows @ inverse_columns)
+        return cls(inertia_inverse, inverse_columns, rows, schur_inverse, row_acceleration)
+
+    def solve(self, generalized_force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """qdd and lambda under f = ``generalized_force``."""
+        free_acceleration = self.inertia_inverse @ generalized_force
+        multipliers = self.schur_inverse @ (self.rows @ free_acceleration - self.row_acceleration)
+        return free_acceleration - self.inverse_columns @ multipliers, multipliers
 
 
 @dataclass(slots=True)
@@ -110,26 +119,23 @@ class _StageDynamics:
     q: np.ndarray  # the state it was evaluated at (compared by identity)
     qd: np.ndarray
     slip: np.ndarray
-    inertia_inverse: np.ndarray  # M(q)^-1
     bias: np.ndarray  # C(q, qd) qd + g(q)
     jacobian: np.ndarray  # J(q)
     normals: np.ndarray  # D, the constraint rows of J_x
-    constraint_rows: np.ndarray  # J_qf = D J
-    row_acceleration: np.ndarray  # -dJ_qf/dt qd
-    friction: np.ndarray  # W diag(mu), zero without friction
+    friction: np.ndarray | float  # W diag(mu), zero without friction
+    force_directions: np.ndarray  # D^T + W diag(mu)
+    system: _ConstrainedSystem  # with A = J^T (D^T + W diag(mu)), G = D J
 
-    def solve(self, torque: np.ndarray, friction_sign: np.ndarray | float = 1.0) -> tuple[np.ndarray, ...]:
-        """qdd, lambda and the force directions D^T + W diag(mu) (friction columns times ``friction_sign``)."""
+    def with_friction_sign(self, friction_sign: np.ndarray) -> _StageDynamics:
+        """The same state with the friction columns multiplied by ``friction_sign``."""
         force_directions = self.normals.T + self.friction * friction_sign
-        free_acceleration = self.inertia_inverse @ (torque - self.bias)
-        qdd, normal = _constrained_acceleration(
-            self.inertia_inverse,
-            self.jacobian.T @ force_directions,
-            self.constraint_rows,
-            free_acceleration,
-            self.row_acceleration,
+        system = self.system
+        flipped = _ConstrainedSystem.of(
+            system.inertia_inverse, self.jacobian.T @ force_directions, system.rows, system.row_acceleration
         )
-        return qdd, normal, force_directions
+        return _StageDynamics(
+            self.q, self.qd, self.slip, self.bias, self.jacobian, self.normals, self.friction, force_directions, flipped
+        )
 
 
 def state_on_surface(
@@ -242,14 +248,15 @@ class ConstrainedPlant:
         stage = self._stage
         if stage is None or stage.q is not q or stage.qd is not qd or stage.slip is not slip:
             stage = self._stage = self._stage_dynamics(q, qd, slip)
-        qdd, normal, force_directions = stage.solve(self.torque)
+        qdd, normal = stage.system.solve(self.torque - stage.bias)
         if self._has_friction and not self.unilateral:
             pulling = normal > 0.0
             if pulling.any():
                 # (3) is written for pressing contact (lambda < 0); a bilateral contact that pulls
                 # still has friction mu |lambda| against the motion, so flip those columns.
-                qdd, normal, force_directions = stage.solve(self.torque, np.where(pulling, -1.0, 1.0))
-        return qdd, normal, force_directions
+                stage = stage.with_friction_sign(np.where(pulling, -1.0, 1.0))
+                qdd, normal = stage.system.solve(self.torque - stage.bias)
+        return qdd, normal, stage.force_directions
 
     def _stage_dynamics(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> _StageDynamics:
         model, surface = self.model, self.surface
@@ -259,18 +266,15 @@ class ConstrainedPlant:
         normals = task_jacobian[:m]
         constraint_rows_dot = task_jacobian_dot[:m] @ jacobian + normals @ jacobian_dot
         friction = surface.friction_directions(x, slip, task_jacobian) * self.friction if self._has_friction else 0.0
-        return _StageDynamics(
-            q,
-            qd,
-            slip,
+        force_directions = normals.T + friction
+        system = _ConstrainedSystem.of(
             small_linalg.inverse(model.inertia(q, self.parameters)),
-            model.bias_forces(q, qd, self.parameters),
-            jacobian,
-            normals,
+            jacobian.T @ force_directions,
             normals @ jacobian,
             -constraint_rows_dot @ qd,
-            friction,
         )
+        bias = model.bias_forces(q, qd, self.parameters)
+        return _StageDynamics(q, qd, slip, bias, jacobian, normals, friction, force_directions, system)
 
     def _static_force(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cartesian contact force, lambda and tangential force holding the robot at rest."""
@@ -307,8 +311,8 @@ class ConstrainedPlant:
         held = self.surface.position_dimension
         rows, rows_dot, _, task_jacobian = self._holding_rows(q, qd)
         inertia_inverse = small_linalg.inverse(self.model.inertia(q, self.parameters))
-        free_acceleration = inertia_inverse @ (self.torque - self.model.bias_forces(q, qd, self.parameters))
-        qdd, multipliers = _constrained_acceleration(inertia_inverse, rows.T, rows, free_acceleration, -rows_dot @ qd)
+        system = _ConstrainedSystem.of(inertia_inverse, rows.T, rows, -rows_dot @ qd)
+        qdd, multipliers = system.solve(self.torque - self.model.bias_forces(q, qd, self.parameters))
         force = task_jacobian[:held].T @ multipliers
         return qdd, force, self.surface.normal_force(self.model.forward_kinematics(q), force)
 
