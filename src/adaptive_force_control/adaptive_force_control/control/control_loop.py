@@ -137,9 +137,8 @@ def signal_values(
         signals.slip,
         contact_force,
         torque,
-        [signals.q_sigma_min, float(controlling)],
     ]
-    return [float(v) for part in parts for v in part]
+    return [*np.concatenate(parts).tolist(), signals.q_sigma_min, float(controlling)]
 
 
 class ControlLoop:
@@ -309,7 +308,7 @@ class ControlLoop:
     def estimates(self, answer: LoopAnswer) -> list[float]:
         """beta_hat then mu_hat of a computed sample that produced an output."""
         signals = answer.step.output.signals
-        return [*signals.parameter_estimate, *signals.friction_estimate]
+        return [*signals.parameter_estimate.tolist(), *signals.friction_estimate.tolist()]
 
     # ------------------------------------------------------------------ parameters
     def update_parameters(self, changes: dict[str, Any]) -> str | None:
