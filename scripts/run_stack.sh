@@ -7,6 +7,7 @@ source scripts/ros_common.sh
 usage() {
   cat <<'USAGE'
 usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S] [--sim-clock]]
+                [--composed [--recorder-in-process] | --separate]
                 [--out DIR] [--no-figures] [--startup-timeout S]
        ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
        ./run.sh --replay BAG [player options]   play a bag into the graph (./run.sh --replay --help)
@@ -16,7 +17,13 @@ Runs the scenario through the ROS 2 graph: recorder, adaptive_controller, trajec
 plant_sim nodes of adaptive_force_control_ros, started with `ros2 run` (or, without a ros2
 command, the same executables found through the ament index). Writes DIR/run.mcap (every
 topic), DIR/metrics.json, DIR/timeseries.csv and the figures computed from the bag alone,
-and DIR/logs/<node>.log.
+and one log per process, DIR/logs/<process>.log.
+
+Process layout (the nodes, topics, parameters and bag are the same in each):
+  composed     plant_sim, trajectory and adaptive_controller in one process (composed_stack),
+               the recorder in its own: the default in lockstep and real-time mode
+  all-in-one   --composed --recorder-in-process: the recorder in that process too
+  separate     one process per node, as on a real robot: the default with --free-running
 
   --scenario FILE      scenario parameter file (default config/scenarios/baseline.yaml)
   --duration S         simulated time in s (default: the scenario's experiment.duration)
@@ -32,6 +39,9 @@ and DIR/logs/<node>.log.
                        to +-S s (S < T/2; the wrench's: driver.wrench_jitter in the scenario)
   --sim-clock          with --free-running: the simulator publishes /clock and stamps in sim
                        time (state and wrench still on their own schedules); nodes follow it
+  --composed           the composed layout (also with --free-running)
+  --recorder-in-process  with the composed layout: the recorder in the composed process too
+  --separate           one process per node (also in lockstep and real-time mode)
   --out DIR            output folder (default out/ros_<scenario>)
   --no-figures         skip the PNG figures
   --startup-timeout S  wall seconds the graph may take to come up (default 60)
@@ -47,6 +57,8 @@ figures=true
 startup_timeout=60
 jitter=""
 sim_clock=false
+layout=""
+recorder_in_process=false
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="${2:?--scenario needs a file}"; shift 2 ;;
@@ -56,6 +68,9 @@ while [ $# -gt 0 ]; do
     --free-running) mode=free_running; shift ;;
     --jitter) jitter="${2:?--jitter needs seconds}"; shift 2 ;;
     --sim-clock) sim_clock=true; shift ;;
+    --composed) layout=composed; shift ;;
+    --separate) layout=separate; shift ;;
+    --recorder-in-process) recorder_in_process=true; shift ;;
     --out) out="${2:?--out needs a folder}"; shift 2 ;;
     --no-figures) figures=false; shift ;;
     --startup-timeout) startup_timeout="${2:?--startup-timeout needs seconds}"; shift 2 ;;
@@ -74,6 +89,14 @@ if [ -n "$jitter" ]; then
   [ "$mode" = free_running ] || { echo "error: --jitter needs --free-running" >&2; exit 2; }
   [[ "$jitter" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --jitter needs seconds, got $jitter" >&2; exit 2; }
   [[ "$jitter" == *.* ]] || jitter="$jitter.0"
+fi
+if [ -z "$layout" ]; then
+  layout=composed
+  [ "$mode" = free_running ] && layout=separate
+fi
+if $recorder_in_process && [ "$layout" != composed ]; then
+  echo "error: --recorder-in-process needs the composed layout (--composed)" >&2
+  exit 2
 fi
 scenario="$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")"
 name="$(basename "$scenario" .yaml)"
@@ -103,52 +126,69 @@ rm -f "$out/run.mcap"
 
 build_workspace "$out/logs/colcon.log"
 
+# One entry per process: pids[process], the start order in order[]; each writes logs/<process>.log.
 declare -A pids=()
 order=()
-start_node() {
-  local node="$1"
+start_process() {
+  local process="$1"
   shift
-  (ros2_run adaptive_force_control_ros "$@") > "$out/logs/$node.log" 2>&1 &
-  pids[$node]=$!
-  order+=("$node")
+  (ros2_run adaptive_force_control_ros "$@") > "$out/logs/$process.log" 2>&1 &
+  pids[$process]=$!
+  order+=("$process")
 }
 
-stop_nodes() {
-  local node pid waited
-  for node in "$@"; do
-    pid="${pids[$node]:-}"
+# The processes still running, last started first (the plant before the nodes it feeds).
+running_processes() {
+  local i
+  for ((i = ${#order[@]} - 1; i >= 0; i--)); do
+    [ -n "${pids[${order[$i]}]:-}" ] && printf '%s\n' "${order[$i]}"
+  done
+  return 0
+}
+
+stop_processes() {
+  local process pid waited
+  for process in "$@"; do
+    pid="${pids[$process]:-}"
     [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && kill -INT "$pid" 2>/dev/null || true
   done
-  for node in "$@"; do
-    pid="${pids[$node]:-}"
+  for process in "$@"; do
+    pid="${pids[$process]:-}"
     [ -n "$pid" ] || continue
     waited=0
     while kill -0 "$pid" 2>/dev/null && [ $waited -lt 100 ]; do sleep 0.1; waited=$((waited + 1)); done
     if kill -0 "$pid" 2>/dev/null; then
-      echo "warning: $node did not stop within 10 s of SIGINT; killing it" >&2
+      echo "warning: $process did not stop within 10 s of SIGINT; killing it" >&2
       kill -KILL "$pid" 2>/dev/null || true
     fi
     wait "$pid" 2>/dev/null || true
-    unset "pids[$node]"
+    unset "pids[$process]"
   done
 }
 
-fail_node() {
-  local node="$1" code="$2"
-  echo "error: node $node exited with status $code; last lines of $out/logs/$node.log:" >&2
-  tail -n 20 "$out/logs/$node.log" | sed 's/^/    /' >&2
-  stop_nodes "${order[@]}"
+stop_all() {
+  local remaining
+  mapfile -t remaining < <(running_processes)
+  [ ${#remaining[@]} -eq 0 ] || stop_processes "${remaining[@]}"
+}
+
+fail_process() {
+  local process="$1" code="$2" what="node $1"
+  [ "$process" = composed_stack ] && what="process composed_stack (${composed_nodes[*]})"
+  echo "error: $what exited with status $code; last lines of $out/logs/$process.log:" >&2
+  tail -n 20 "$out/logs/$process.log" | sed 's/^/    /' >&2
+  stop_all
   exit 1
 }
 
-# Sets exited and exit_code to the first started node that is no longer running, if any.
+# Sets exited and exit_code to the first started process that is no longer running, if any.
 first_exited() {
-  local node
-  for node in "${order[@]}"; do
-    if [ -n "${pids[$node]:-}" ] && ! kill -0 "${pids[$node]}" 2>/dev/null; then
-      exited="$node"
-      wait "${pids[$node]}" && exit_code=0 || exit_code=$?
-      unset "pids[$node]"
+  local process
+  for process in "${order[@]}"; do
+    if [ -n "${pids[$process]:-}" ] && ! kill -0 "${pids[$process]}" 2>/dev/null; then
+      exited="$process"
+      wait "${pids[$process]}" && exit_code=0 || exit_code=$?
+      unset "pids[$process]"
       return 0
     fi
   done
@@ -158,87 +198,124 @@ first_exited() {
 on_interrupt() {
   echo
   echo "interrupted: stopping the nodes ..." >&2
-  stop_nodes plant_sim trajectory adaptive_controller recorder
+  stop_all
   exit 130
 }
 trap on_interrupt INT TERM
 
-params=(--ros-args --params-file "$scenario")
-echo "starting the nodes ($mode mode, ${planned} s simulated; logs in $out/logs)"
+# Each node's own parameters (NAME:=VALUE): given to its process, or, in the composed process,
+# qualified with the node's name (-p node:NAME:=VALUE) so that they reach that node only.
 # Simulated time where the simulator publishes /clock; a free-running "driver" publishes none.
 sim_time=true
 [ "$mode" = free_running ] && ! $sim_clock && sim_time=false
-# Free running, the loop comes first: the simulated robot raises its own priority (driver.nice),
-# and the recorder and the trajectory (which publishes a second ahead) yield to the controller.
-background_nice=0
-[ "$mode" = free_running ] && background_nice=5
-NODE_NICE=$background_nice start_node recorder recorder --ros-args -p "output:=$out/run.mcap" \
-  -p "use_sim_time:=$sim_time"
+recorder_params=("output:=$out/run.mcap" "use_sim_time:=$sim_time")
 # On the wall clock (realtime, free running) this shared machine stalls the graph for tens of
 # milliseconds now and then: the watchdogs here are 0.2 s (the defaults, 0.05 s, are for a robot
 # whose controller has its CPU), and the simulator stops applying a command after 0.1 s.
-watchdogs=()
-[ "$mode" != lockstep ] && watchdogs=(-p watchdog.state_age:=0.2 -p watchdog.wrench_age:=0.2)
-start_node adaptive_controller adaptive_controller "${params[@]}" -p "use_sim_time:=$sim_time" \
-  -p required_command_subscribers:=2 -p required_monitor_subscribers:=1 "${watchdogs[@]}"
+controller_params=("use_sim_time:=$sim_time" required_command_subscribers:=2 required_monitor_subscribers:=1)
+[ "$mode" != lockstep ] && controller_params+=(watchdog.state_age:=0.2 watchdog.wrench_age:=0.2)
 # A free-running "robot" presses and settles at the motion's initial point for a second before
 # the motion starts (the reference holds it meanwhile), as one starts a real robot's motion.
 settle=0.0
 [ "$mode" = free_running ] && settle=1.0
-NODE_NICE=$background_nice start_node trajectory trajectory "${params[@]}" -p required_subscribers:=2 \
-  -p "start_delay:=$settle"
-
-# The graph is ready for the plant once the recorder records every topic published so far.
-wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)
-deadline=$((SECONDS + ${startup_timeout%.*}))
-while true; do
-  if first_exited; then fail_node "$exited" "$exit_code"; fi
-  missing=()
-  for topic in "${wanted[@]}"; do
-    grep -q "recording $topic " "$out/logs/recorder.log" 2>/dev/null || missing+=("$topic")
-  done
-  [ ${#missing[@]} -eq 0 ] && break
-  if [ $SECONDS -ge $deadline ]; then
-    echo "error: the graph did not come up within ${startup_timeout} s: the recorder has not seen ${missing[*]}" >&2
-    stop_nodes "${order[@]}"
-    exit 1
-  fi
-  sleep 0.1
-done
+trajectory_params=(required_subscribers:=2 "start_delay:=$settle")
 # joint states: controller, trajectory (the motion starts at the first one), recorder; wrench:
 # controller, recorder; /clock: the recorder (a free-running driver publishes none)
-driver=()
-[ "$mode" != lockstep ] && driver+=(-p driver.command_timeout:=0.1)
-[ -n "$jitter" ] && driver+=(-p "driver.joint_state_jitter:=$jitter")
-$sim_clock && driver+=(-p driver.publish_clock:=true)
-[ -n "$engine" ] && driver+=(-p "engine:=$engine")
 stop_time="$("$PY" -c "print($planned + $settle)")"
-start_node plant_sim plant_sim "${params[@]}" -p "mode:=$mode" -p "stop_time:=$stop_time" "${driver[@]}" \
-  -p required_state_subscribers:=3 -p required_wrench_subscribers:=2 -p required_clock_subscribers:=1 \
-  -p "startup_timeout:=$startup_timeout" -p "stats_output:=$out/plant_stats.json"
+plant_params=("mode:=$mode" "stop_time:=$stop_time")
+[ "$mode" != lockstep ] && plant_params+=(driver.command_timeout:=0.1)
+[ -n "$jitter" ] && plant_params+=("driver.joint_state_jitter:=$jitter")
+$sim_clock && plant_params+=(driver.publish_clock:=true)
+[ -n "$engine" ] && plant_params+=("engine:=$engine")
+plant_params+=(required_state_subscribers:=3 required_wrench_subscribers:=2 required_clock_subscribers:=1
+  "startup_timeout:=$startup_timeout" "stats_output:=$out/plant_stats.json")
+
+# ros_params NODE PARAM...: "-p PARAM" each, qualified with NODE when it is set.
+ros_params() {
+  local node="$1" param
+  shift
+  for param in "$@"; do
+    ros_args+=(-p "${node:+$node:}$param")
+  done
+}
+
+# Free running, the loop comes first: the simulated robot raises its own priority (driver.nice),
+# and the recorder and the trajectory (which publishes a second ahead) yield to the controller.
+background_nice=0
+[ "$mode" = free_running ] && background_nice=5
+if [ "$layout" = separate ]; then
+  echo "starting the nodes ($mode mode, ${planned} s simulated; layout: separate, one process per node; logs in $out/logs)"
+  plant_process=plant_sim
+  recorder_log="$out/logs/recorder.log"
+  ros_args=(--ros-args); ros_params "" "${recorder_params[@]}"
+  NODE_NICE=$background_nice start_process recorder recorder "${ros_args[@]}"
+  ros_args=(--ros-args --params-file "$scenario"); ros_params "" "${controller_params[@]}"
+  start_process adaptive_controller adaptive_controller "${ros_args[@]}"
+  ros_args=(--ros-args --params-file "$scenario"); ros_params "" "${trajectory_params[@]}"
+  NODE_NICE=$background_nice start_process trajectory trajectory "${ros_args[@]}"
+  # The graph is ready for the plant once the recorder records every topic published so far.
+  wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)
+  deadline=$((SECONDS + ${startup_timeout%.*}))
+  while true; do
+    if first_exited; then fail_process "$exited" "$exit_code"; fi
+    missing=()
+    for topic in "${wanted[@]}"; do
+      grep -q "recording $topic " "$recorder_log" 2>/dev/null || missing+=("$topic")
+    done
+    [ ${#missing[@]} -eq 0 ] && break
+    if [ $SECONDS -ge $deadline ]; then
+      echo "error: the graph did not come up within ${startup_timeout} s: the recorder has not seen ${missing[*]}" >&2
+      stop_all
+      exit 1
+    fi
+    sleep 0.1
+  done
+  ros_args=(--ros-args --params-file "$scenario"); ros_params "" "${plant_params[@]}"
+  start_process plant_sim plant_sim "${ros_args[@]}"
+else
+  # One process for the loop; the plant in it waits for its peers (the recorder too) before t = 0,
+  # and the controller and the trajectory publish nothing before the recorder has subscribed.
+  plant_process=composed_stack
+  composed_nodes=(plant_sim trajectory adaptive_controller)
+  if $recorder_in_process; then
+    composed_nodes+=(recorder)
+    echo "starting the nodes ($mode mode, ${planned} s simulated; layout: all-in-one, ${composed_nodes[*]} in one process; logs in $out/logs)"
+  else
+    echo "starting the nodes ($mode mode, ${planned} s simulated; layout: composed, ${composed_nodes[*]} in one process, the recorder in its own; logs in $out/logs)"
+    ros_args=(--ros-args); ros_params "" "${recorder_params[@]}"
+    NODE_NICE=$background_nice start_process recorder recorder "${ros_args[@]}"
+  fi
+  ros_args=(--ros-args --params-file "$scenario")
+  $recorder_in_process && ros_params recorder "${recorder_params[@]}"
+  ros_params adaptive_controller "${controller_params[@]}"
+  ros_params trajectory "${trajectory_params[@]}"
+  ros_params plant_sim "${plant_params[@]}"
+  start_process composed_stack composed_stack --nodes "${composed_nodes[@]}" "${ros_args[@]}"
+fi
+plant_log="$out/logs/$plant_process.log"
 
 # Progress in simulated time until the plant finishes; any node dying first is an error.
 shown=""
 plant_code=""
 while [ -z "$plant_code" ]; do
   sleep 0.25
-  line="$(grep -o 'sim time [0-9.]* / [0-9.]* s' "$out/logs/plant_sim.log" 2>/dev/null | tail -n 1 || true)"
+  line="$(grep -o 'sim time [0-9.]* / [0-9.]* s' "$plant_log" 2>/dev/null | tail -n 1 || true)"
   if [ -n "$line" ] && [ "$line" != "$shown" ]; then
     echo "  $line"
     shown="$line"
   fi
   while first_exited; do
-    [ "$exited" = plant_sim ] || fail_node "$exited" "$exit_code"
+    [ "$exited" = "$plant_process" ] || fail_process "$exited" "$exit_code"
     plant_code=$exit_code
   done
 done
 case "$plant_code" in
   0) echo "run complete: stopping the nodes" ;;
   3) echo "warning: the simulated plant ended the run early:" >&2
-     grep -h "stopped the run" "$out/logs/plant_sim.log" | tail -n 1 | sed 's/^/    /' >&2 ;;
-  *) fail_node plant_sim "$plant_code" ;;
+     grep -h "stopped the run" "$plant_log" | tail -n 1 | sed 's/^/    /' >&2 ;;
+  *) fail_process "$plant_process" "$plant_code" ;;
 esac
-stop_nodes trajectory adaptive_controller recorder
+stop_all
 
 echo "analysing $out/run.mcap (from the bag alone) ..."
 analysis=("$PY" -m adaptive_force_control_ros.bag_analysis "$out/run.mcap" --out "$out" --duration "$planned"

@@ -1,4 +1,4 @@
-"""The ROS 2 stack as separate processes: colcon build, ./run.sh, the bag, a stand-in driver.
+"""The ROS 2 stack as separate processes (./run.sh --separate): colcon build, the bag, a stand-in driver.
 
 Every run is isolated: its own random ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 """
@@ -17,31 +17,10 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.highlevel import AnyReader
+from stack_comparison import BASELINE, LOOP_TOPICS, SAMPLES, assert_run_matches_in_process
 
-from adaptive_force_control.analysis.metrics import compute_metrics
-from adaptive_force_control.analysis.results_io import read_series_csv
 from adaptive_force_control.experiment import run
 from adaptive_force_control.scenario import load_scenario
-
-BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
-SAMPLES = 2001  # 10 s at 5 ms, t = 0 included
-#: lockstep ROS vs in-process, sample for sample (the wrench's frame rotations cost ~1e-16 each)
-TOLERANCES = {
-    "q": 1e-12,
-    "qd": 1e-11,
-    "torque": 1e-9,
-    "normal_force": 1e-9,
-    "parameter_estimate": 1e-11,
-    "friction_estimate": 1e-11,
-    "motion_error": 1e-12,
-}
-LOOP_TOPICS = {
-    "/joint_states": SAMPLES,
-    "/ft_sensor/wrench": SAMPLES,
-    "/effort_controller/commands": SAMPLES,
-    "/adaptive_controller/estimates": SAMPLES,
-    "/adaptive_controller/signals": SAMPLES,
-}
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +31,7 @@ def in_process_baseline():
 @pytest.fixture(scope="module")
 def lockstep_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("lockstep")
-    result = run_sh(["--out", str(out)])
+    result = run_sh(["--separate", "--out", str(out)])
     assert result.returncode == 0, result.stdout + result.stderr
     return out, result
 
@@ -89,7 +68,15 @@ def test_colcon_build_puts_the_executables_where_ros2_run_looks(tmp_path):
     ).stdout.strip()
     assert Path(prefix) == install / "adaptive_force_control_ros"
     executables = sorted(p.name for p in (Path(prefix) / "lib" / "adaptive_force_control_ros").iterdir())
-    assert executables == ["adaptive_controller", "analyze_bag", "plant_sim", "player", "recorder", "trajectory"]
+    assert executables == [
+        "adaptive_controller",
+        "analyze_bag",
+        "composed_stack",
+        "plant_sim",
+        "player",
+        "recorder",
+        "trajectory",
+    ]
     assert all(os.access(Path(prefix) / "lib" / "adaptive_force_control_ros" / e, os.X_OK) for e in executables)
     site = install / "adaptive_force_control" / "lib" / "python3.11" / "site-packages"
     assert (site / "adaptive_force_control" / "control" / "controller.py").is_file()
@@ -99,18 +86,15 @@ def test_lockstep_stack_reproduces_the_in_process_run_sample_for_sample(lockstep
     out, result = lockstep_run
     assert "sim time 10.00 / 10.00 s" in result.stdout
     assert "run complete" in result.stdout
-    from_bag = read_series_csv(out / "timeseries.csv")
-    reference = in_process_baseline.series
-    assert len(from_bag["time"]) == len(reference["time"]) == SAMPLES
-    np.testing.assert_array_equal(np.round(from_bag["time"] / 0.005), np.arange(SAMPLES))
-    for name, tolerance in TOLERANCES.items():
-        difference = np.max(np.abs(from_bag[name].reshape(SAMPLES, -1) - reference[name].reshape(SAMPLES, -1)))
-        assert difference < tolerance, f"{name}: max difference {difference:.3g} >= {tolerance}"
-    metrics = json.loads((out / "metrics.json").read_text())
-    expected = compute_metrics(reference)
-    for key in ("rms_e_p", "max_e_p", "rms_e_f", "max_e_f", "rms_e_f_after_2s"):
-        assert metrics[key] == pytest.approx(expected[key], rel=1e-8)
-    assert metrics["diverged"] is False
+    assert "layout: separate, one process per node" in result.stdout
+    assert sorted(p.name for p in (out / "logs").glob("*.log")) == [
+        "adaptive_controller.log",
+        "colcon.log",
+        "plant_sim.log",
+        "recorder.log",
+        "trajectory.log",
+    ]
+    assert_run_matches_in_process(out, in_process_baseline.series)
     assert sorted(p.name for p in out.glob("fig0*.png"))[:2] == ["fig02_motion.png", "fig03_motion_error.png"]
 
 
@@ -192,7 +176,7 @@ def test_stand_in_driver_drives_the_unchanged_controller_to_the_same_result(tmp_
 def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
     out = tmp_path / "realtime"
     started = time.monotonic()
-    result = run_sh(["--realtime", "--duration", "2.0", "--out", str(out), "--no-figures"])
+    result = run_sh(["--separate", "--realtime", "--duration", "2.0", "--out", str(out), "--no-figures"])
     wall = time.monotonic() - started
     assert result.returncode == 0, result.stdout + result.stderr
     stats = json.loads((out / "plant_stats.json").read_text())
@@ -210,7 +194,7 @@ def test_run_sh_refuses_a_bad_scenario_before_starting_anything(tmp_path):
     result = run_sh(["--scenario", str(bad), "--out", str(tmp_path / "out")], timeout=60)
     assert result.returncode == 2
     assert "configuration error: adaptive_controller.force_gain: expected a float, got 2" in result.stderr
-    assert not (tmp_path / "out" / "logs" / "plant_sim.log").exists()
+    assert not list((tmp_path / "out" / "logs").glob("*.log"))  # no process started, no build
 
 
 def test_a_dying_node_fails_the_run_loudly_and_the_killed_recorder_leaves_a_readable_bag(tmp_path):
@@ -218,7 +202,7 @@ def test_a_dying_node_fails_the_run_loudly_and_the_killed_recorder_leaves_a_read
     out = tmp_path / "killed"
     env = isolated_env()
     script = subprocess.Popen(
-        ["./run.sh", "--realtime", "--duration", "6.0", "--out", str(out), "--no-figures"],
+        ["./run.sh", "--separate", "--realtime", "--duration", "6.0", "--out", str(out), "--no-figures"],
         cwd=ROOT,
         env=env,
         stdout=subprocess.PIPE,

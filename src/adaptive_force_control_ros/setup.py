@@ -23,6 +23,7 @@ setup(
             f"trajectory = {PACKAGE}.trajectory_node:main",
             f"adaptive_controller = {PACKAGE}.controller_node:main",
             f"recorder = {PACKAGE}.recorder_node:main",
+            f"composed_stack = {PACKAGE}.composed:main",
             f"player = {PACKAGE}.player_node:main",
             f"analyze_bag = {PACKAGE}.bag_analysis:main",
         ],

@@ -9,7 +9,9 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import time
 from collections.abc import Callable
+from contextlib import ExitStack
 
 import rclpy
 from rclpy.executors import Executor, SingleThreadedExecutor
@@ -18,6 +20,9 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from adaptive_force_control.parameters import ConfigError
+
+#: wall seconds the other nodes of a process go on after one of them asked to exit
+DRAIN_SECONDS = 0.3
 
 
 class StoppableNode(Node):
@@ -43,6 +48,20 @@ def make_executor() -> Executor:
 
 def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node, spin until SIGINT/SIGTERM or its exit request, shut down cleanly; return the exit code."""
+    return run_nodes({"": factory}, argv)
+
+
+def run_nodes(factories: dict[str, Callable[[], Node]], argv: list[str] | None = None) -> int:
+    """Create the nodes (in the given order) on one executor in this process, spin until SIGINT/SIGTERM or
+    the first exit request, shut down cleanly; return the exit code (that node's, 2 on a configuration
+    error, 0 when stopped by a signal).
+
+    ``factories`` maps each node's name (used in messages when there are several) to what creates it.
+    When one of several nodes asks to exit, it leaves the executor and the others go on for DRAIN_SECONDS,
+    so that what it published last still reaches them (a recorder among them records it), as its peers
+    in other processes go on until they are stopped. Every node is closed (``close()`` where it has one,
+    then ``destroy_node()``) in the reverse order of creation.
+    """
     rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = {"requested": False}
 
@@ -51,25 +70,52 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
-    node = None
+    composed = len(factories) > 1
     code = 0
-    try:
-        node = factory()
-        executor = make_executor()
-        executor.add_node(node)
-        while not stop["requested"] and rclpy.ok() and getattr(node, "exit_request", None) is None:
-            executor.spin_once(timeout_sec=0.1)
-        if getattr(node, "exit_request", None) is not None:
-            code, reason = node.exit_request
-            (node.get_logger().info if code == 0 else node.get_logger().error)(reason)
-    except ConfigError as error:
-        print(f"configuration error: {error}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with ExitStack() as closing:
+        closing.callback(rclpy.try_shutdown)
+        try:
+            nodes = []
+            for name, factory in factories.items():
+                try:
+                    node = factory()
+                except ConfigError as error:
+                    raise ConfigError(f"{error} (node {name})" if composed else str(error)) from None
+                closing.callback(node.destroy_node)
+                if callable(getattr(node, "close", None)):
+                    closing.callback(node.close)
+                nodes.append(node)
+            executor = make_executor()
+            for node in nodes:
+                executor.add_node(node)
+            exiting = None
+            while not stop["requested"] and rclpy.ok() and (exiting := first_exit_request(nodes)) is None:
+                executor.spin_once(timeout_sec=0.1)
+            if exiting is not None:
+                code, reason = exiting.exit_request
+                logger = exiting.get_logger()
+                (logger.info if code == 0 else logger.error)(
+                    reason + (f" (exit status {code}; stopping the other nodes of this process)" if composed else "")
+                )
+                if composed:
+                    executor.remove_node(exiting)
+                    drain(executor)
+        except ConfigError as error:
+            print(f"configuration error: {error}", file=sys.stderr)
+            code = 2
     return code
+
+
+def first_exit_request(nodes: list[Node]) -> Node | None:
+    """The first node that asked to end the process, if any."""
+    for node in nodes:
+        if getattr(node, "exit_request", None) is not None:
+            return node
+    return None
+
+
+def drain(executor: Executor) -> None:
+    """Spin the executor's nodes for DRAIN_SECONDS more (messages already sent are taken and handled)."""
+    deadline = time.monotonic() + DRAIN_SECONDS
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
