@@ -81,9 +81,7 @@ def composed_args(out: Path, *overrides: str) -> list[str]:
     return args
 
 
-def test_node_qualified_overrides_reach_their_node_only_and_sigint_leaves_a_readable_bag(
-    tmp_path, in_process_baseline
-):
+def test_node_qualified_overrides_reach_their_node_only_and_sigint_leaves_a_readable_bag(tmp_path, in_process_baseline):
     """sensor.frame_id (declared by plant_sim, trajectory and adaptive_controller) set for two of them."""
     overrides = ["plant_sim:sensor.frame_id:=ft_link", "adaptive_controller:sensor.frame_id:=ft_link"]
     log = tmp_path / "composed.log"

@@ -43,7 +43,7 @@ from adaptive_force_control.control.input_validation import RejectedInputError
 from adaptive_force_control.scenario import CONTROLLER_NODE
 
 from . import interface
-from .node_runtime import StoppableNode, run_node
+from .node_runtime import StoppableNode, clock_ns, run_node
 from .reference_conversion import reference_from_message
 from .ros_parameters import declare_and_validate
 
@@ -68,6 +68,9 @@ class ControllerNode(StoppableNode):
         self.estimates_pub = self.create_publisher(interface.JointState, interface.ESTIMATES_TOPIC, qos)
         self.signals_pub = self.create_publisher(interface.JointState, interface.SIGNALS_TOPIC, qos)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.command_out = interface.CommandOut()
+        self.estimates_out = interface.NamedValuesOut(loop.estimate_names)
+        self.signals_out = interface.NamedValuesOut(loop.signal_names)
         state_qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=params["state_queue_depth"], reliability=ReliabilityPolicy.RELIABLE
         )
@@ -113,7 +116,7 @@ class ControllerNode(StoppableNode):
 
     # ------------------------------------------------------------------ inputs
     def now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return clock_ns(self.get_clock())
 
     def report_rejection(self, topic: str, error: RejectedInputError | None) -> None:
         """A refused message (counted by the loop): reported, never acted on."""
@@ -174,7 +177,7 @@ class ControllerNode(StoppableNode):
             return
         if answer.entered is not None:
             self.on_safe_entry(answer.entered, now)
-        self.command_pub.publish(interface.command_message(answer.torque))
+        self.command_pub.publish(self.command_out.message(answer.torque))
 
     def on_safe_entry(self, reason: str, now_ns: int) -> None:
         self.safe_since_ns = now_ns
@@ -193,7 +196,7 @@ class ControllerNode(StoppableNode):
         if answer is None:
             return
         now = answer.now_ns
-        self.command_pub.publish(interface.command_message(answer.torque))
+        self.command_pub.publish(self.command_out.message(answer.torque))
         if answer.step is None:
             return  # the safe torque for a state that could not be paired
         self.processing.append(time.monotonic() - answer.received)
@@ -210,12 +213,8 @@ class ControllerNode(StoppableNode):
         if answer.output is None:
             return
         loop = self.loop
-        self.estimates_pub.publish(
-            interface.named_values_message(answer.stamp_ns, loop.estimate_names, loop.estimates(answer))
-        )
-        self.signals_pub.publish(
-            interface.named_values_message(answer.stamp_ns, loop.signal_names, loop.signals(answer))
-        )
+        self.estimates_pub.publish(self.estimates_out.message(answer.stamp_ns, loop.estimates(answer)))
+        self.signals_pub.publish(self.signals_out.message(answer.stamp_ns, loop.signals(answer)))
 
     # ------------------------------------------------------------------ services and parameters
     def on_freeze_adaptation(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:

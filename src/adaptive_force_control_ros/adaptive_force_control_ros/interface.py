@@ -1,6 +1,9 @@
 """The interface contract: topic names, QoS, stamps, and message <-> core conversions.
 
-Only translation lives here; the math is the core's.
+Only translation lives here; the math is the core's. The ``*Out`` classes hold one message per
+publisher and refill it for every sample (rclpy serializes a message inside ``publish()``, so it
+may change afterwards): the same content as a new message at a quarter of the cost,
+since a generated message's constructor builds every field anew (benchmarks/bench_messages.py).
 """
 
 from __future__ import annotations
@@ -54,16 +57,73 @@ def clock_message(ns: int) -> Clock:
     return Clock(clock=to_stamp(ns))
 
 
-def joint_state_message(
-    ns: int, names: Sequence[str], position: np.ndarray, velocity: np.ndarray, effort: np.ndarray
-) -> JointState:
-    msg = JointState()
-    msg.header.stamp = to_stamp(ns)
-    msg.name = list(names)
-    msg.position = position.tolist()
-    msg.velocity = velocity.tolist()
-    msg.effort = effort.tolist()
-    return msg
+def set_stamp(stamp: Time, ns: int) -> None:
+    """A Time set in place to ``ns`` (as to_stamp makes it)."""
+    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+
+
+class ClockOut:
+    """The /clock message of a publisher, refilled per sample."""
+
+    def __init__(self) -> None:
+        self.msg = Clock()
+
+    def message(self, ns: int) -> Clock:
+        set_stamp(self.msg.clock, ns)
+        return self.msg
+
+
+class JointStateOut:
+    """A joint-state publisher's message (fixed joint names), refilled per sample."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.msg = JointState(name=list(names))
+
+    def message(self, ns: int, position: np.ndarray, velocity: np.ndarray, effort: np.ndarray) -> JointState:
+        msg = self.msg
+        set_stamp(msg.header.stamp, ns)
+        msg.position = position.tolist()
+        msg.velocity = velocity.tolist()
+        msg.effort = effort.tolist()
+        return msg
+
+
+class WrenchOut:
+    """A wrench publisher's message (fixed frame), refilled per sample: a force, no moment."""
+
+    def __init__(self, frame_id: str) -> None:
+        self.msg = WrenchStamped()
+        self.msg.header.frame_id = frame_id
+
+    def message(self, ns: int, force: np.ndarray) -> WrenchStamped:
+        msg = self.msg
+        set_stamp(msg.header.stamp, ns)
+        components = [float(v) for v in force] + [0.0] * (3 - len(force))
+        msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = components
+        return msg
+
+
+class NamedValuesOut:
+    """A stamped, element-named vector publisher's message (fixed names, values in ``position``)."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.msg = JointState(name=list(names))
+
+    def message(self, ns: int, values: Sequence[float]) -> JointState:
+        set_stamp(self.msg.header.stamp, ns)
+        self.msg.position = [float(v) for v in values]
+        return self.msg
+
+
+class CommandOut:
+    """The command publisher's message, refilled per command."""
+
+    def __init__(self) -> None:
+        self.msg = Float64MultiArray()
+
+    def message(self, torque: np.ndarray) -> Float64MultiArray:
+        self.msg.data = torque.tolist()
+        return self.msg
 
 
 def joint_state_by_name(msg: JointState, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -76,16 +136,6 @@ def joint_state_by_name(msg: JointState, names: Sequence[str]) -> tuple[np.ndarr
         raise KeyError("joint state needs a position and a velocity for every joint")
     order = [index[name] for name in names]
     return np.array([msg.position[i] for i in order]), np.array([msg.velocity[i] for i in order])
-
-
-def wrench_message(ns: int, frame_id: str, force: np.ndarray) -> WrenchStamped:
-    """A force (x, y, and z when spatial) as a wrench at the sensor origin (no moment)."""
-    msg = WrenchStamped()
-    msg.header.stamp = to_stamp(ns)
-    msg.header.frame_id = frame_id
-    components = [float(v) for v in force] + [0.0] * (3 - len(force))
-    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = components
-    return msg
 
 
 def reference_message(
@@ -111,16 +161,3 @@ def reference_message(
         points.append(point)
     msg.points = points
     return msg
-
-
-def named_values_message(ns: int, names: Sequence[str], values: Sequence[float]) -> JointState:
-    """A stamped, element-named vector: a JointState with the values in ``position``."""
-    msg = JointState()
-    msg.header.stamp = to_stamp(ns)
-    msg.name = list(names)
-    msg.position = [float(v) for v in values]
-    return msg
-
-
-def command_message(torque: np.ndarray) -> Float64MultiArray:
-    return Float64MultiArray(data=torque.tolist())

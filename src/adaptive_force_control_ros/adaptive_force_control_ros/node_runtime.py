@@ -14,6 +14,7 @@ from collections.abc import Callable
 from contextlib import ExitStack
 
 import rclpy
+from rclpy.clock import Clock
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -38,6 +39,13 @@ class StoppableNode(Node):
     def request_exit(self, code: int, reason: str) -> None:
         if self.exit_request is None:
             self.exit_request = (code, reason)
+
+
+def clock_ns(clock: Clock) -> int:
+    """``clock.now().nanoseconds`` without the Time object (a third of the cost, per message)."""
+    handle = clock.handle
+    with handle:
+        return handle.get_now().nanoseconds
 
 
 def make_executor() -> Executor:

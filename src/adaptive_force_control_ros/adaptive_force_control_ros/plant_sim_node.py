@@ -162,6 +162,9 @@ class PlantSimNode(StoppableNode):
         self.clock_pub = self.create_publisher(interface.Clock, interface.CLOCK_TOPIC, qos)
         self.state_pub = self.create_publisher(interface.JointState, interface.JOINT_STATES_TOPIC, qos)
         self.wrench_pub = self.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
+        self.clock_out = interface.ClockOut()
+        self.state_out = interface.JointStateOut(self.joints)
+        self.wrench_out = interface.WrenchOut(params["sensor.frame_id"])
         self.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
         self.sample = 0
         self.awaiting_command = False
@@ -294,10 +297,10 @@ class PlantSimNode(StoppableNode):
             self.published_wall.append(time.monotonic())
         # what the controller waits for first; /clock (for the trajectory's preview) after
         if state is not None:
-            self.state_pub.publish(interface.joint_state_message(state[0], self.joints, *state[1:]))
+            self.state_pub.publish(self.state_out.message(state[0], *state[1:]))
         if wrench is not None:
-            self.wrench_pub.publish(interface.wrench_message(wrench[0], self.params["sensor.frame_id"], wrench[1]))
-        self.clock_pub.publish(interface.clock_message(ns))
+            self.wrench_pub.publish(self.wrench_out.message(*wrench))
+        self.clock_pub.publish(self.clock_out.message(ns))
         self.awaiting_command = state is not None and wrench is not None
         if repeat:
             return self.awaiting_command
@@ -323,7 +326,7 @@ class PlantSimNode(StoppableNode):
         if self.braked:  # real time, before the first command: the whole sample again
             self.publish_sample(repeat=True)
         else:
-            self.clock_pub.publish(interface.clock_message(self.sample * self.period_ns))
+            self.clock_pub.publish(self.clock_out.message(self.sample * self.period_ns))
         if waited > self.params["command_timeout"]:
             self.request_exit(
                 1,
@@ -422,6 +425,10 @@ class FreeRunningDriver:
         self.state_pub = node.create_publisher(interface.JointState, interface.JOINT_STATES_TOPIC, qos)
         self.wrench_pub = node.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
         self.truth_pub = node.create_publisher(interface.JointState, GROUND_TRUTH_TOPIC, qos)
+        self.clock_out = interface.ClockOut()
+        self.state_out = interface.JointStateOut(self.joints)
+        self.wrench_out = interface.WrenchOut(params["sensor.frame_id"])
+        self.truth_out = interface.NamedValuesOut(self.truth_names)
         self.command_sub = node.create_subscription(Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos)
         node.create_service(Trigger, TARE_SERVICE, self.on_tare)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -619,20 +626,20 @@ class FreeRunningDriver:
         sim_ns = tick * self.tick_ns
         ns = self.epoch_ns + sim_ns
         if self.clock_pub is not None and state_due:  # /clock at the joint-state rate: a wrench may be ahead
-            self.clock_pub.publish(interface.clock_message(sim_ns))
+            self.clock_pub.publish(self.clock_out.message(sim_ns))
         if wrench_due:
             reading = sensor_reading(
                 self.model, measured.position, measured.contact_force, self.params["sensor.mounting_angle"]
             )
             wrench = self.sensing.sample_wrench(ns, reading)  # through the sensor chain: may be late or lost
             if wrench is not None:
-                self.wrench_pub.publish(interface.wrench_message(wrench[0], self.params["sensor.frame_id"], wrench[1]))
+                self.wrench_pub.publish(self.wrench_out.message(*wrench))
                 self.counts["wrenches"] += 1
         if state_due:
             wall = time.monotonic_ns()
             state = self.sensing.sample_state(ns, measured.position, measured.velocity, measured.applied_torque)
             if state is not None:
-                self.state_pub.publish(interface.joint_state_message(state[0], self.joints, *state[1:]))
+                self.state_pub.publish(self.state_out.message(state[0], *state[1:]))
                 self.counts["states"] += 1
                 if self.keep_stats:
                     self.state_stamps.append(state[0])
@@ -640,9 +647,7 @@ class FreeRunningDriver:
             x = self.model.forward_kinematics(measured.position)
             motion = self.surface.task_coordinates(x)[self.constraint_count :]
             self.truth_pub.publish(
-                interface.named_values_message(
-                    ns, self.truth_names, [*motion, *measured.normal_force, *measured.applied_torque]
-                )
+                self.truth_out.message(ns, [*motion, *measured.normal_force, *measured.applied_torque])
             )
         t = sim_ns * 1e-9
         if t - self.last_progress >= self.params["progress_period"] - 1e-9:

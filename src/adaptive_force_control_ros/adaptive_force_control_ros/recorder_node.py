@@ -47,7 +47,7 @@ from adaptive_force_control.parameters import ConfigError, Spec, validate_sectio
 from adaptive_force_control_ros.bag_parameters import PARAMETERS_RECORD, parameters_metadata
 from adaptive_force_control_ros.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
 from adaptive_force_control_ros.message_definitions import MessageDefinitionNotFound, full_message_definition
-from adaptive_force_control_ros.node_runtime import run_node
+from adaptive_force_control_ros.node_runtime import clock_ns, run_node
 from adaptive_force_control_ros.ros_parameters import declare
 
 NODE_NAME = "recorder"
@@ -297,7 +297,7 @@ class RecorderNode(Node):
 
     def _record(self, channel_id: int, data: bytes) -> None:
         """Store one serialized message, stamped with this node's clock."""
-        self._writer.add_message(channel_id, self.get_clock().now().nanoseconds, data)
+        self._writer.add_message(channel_id, clock_ns(self.get_clock()), data)
 
     def close(self) -> None:
         """Write the open chunk, finish the file and log the per-topic message counts (idempotent)."""

@@ -31,7 +31,7 @@ from adaptive_force_control.trajectories.reference_trajectory import sample_on_g
 from adaptive_force_control.trajectories.trajectory import Reference
 
 from . import interface
-from .node_runtime import StoppableNode, run_node
+from .node_runtime import StoppableNode, clock_ns, run_node
 from .ros_parameters import declare, declare_and_validate
 
 #: the node needs only the newest state's stamp
@@ -73,7 +73,7 @@ class TrajectoryNode(StoppableNode):
         reference away from the robot's time)."""
         stamp = interface.from_stamp(msg.header.stamp)
         try:
-            now = latest_known_ns(self.get_clock().now().nanoseconds, self.newest_ns)
+            now = latest_known_ns(clock_ns(self.get_clock()), self.newest_ns)
             check_stamp(stamp, now, self.stamp_limits, "joint state")
         except RejectedInputError as error:
             self.rejected += 1
