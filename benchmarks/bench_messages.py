@@ -2,12 +2,13 @@
 
     PYTHONPATH=src/adaptive_force_control:src/adaptive_force_control_ros .venv/bin/python benchmarks/bench_messages.py
 
-For each message a node sends every sample: building a new message (a generated message's
-constructor, as the nodes did before) against refilling the publisher's one message (the
-interface's ``*Out`` classes, what they do now); a clock read as ``clock.now().nanoseconds``
-against node_runtime.clock_ns; and, for scale, ``publish()`` of each message to a subscriber
-in the same process (the transport) and one MCAP record written by the recorder. Then the
-sums per lockstep sample and node. Best of 5 repeats, µs per call.
+For each message a node sends every sample, and the trajectory's /reference horizon (every
+0.5 s): building a new message (a generated message's constructor, as the nodes did before)
+against refilling the publisher's one message (the interface's ``*Out`` classes, what they do
+now); a clock read as ``clock.now().nanoseconds`` against node_runtime.clock_ns; and, for
+scale, ``publish()`` of each message to a subscriber in the same process (the transport) and
+one MCAP record written by the recorder. Then the sums per lockstep sample and node. Best of
+5 repeats, µs per call.
 """
 
 from __future__ import annotations
@@ -23,12 +24,14 @@ import numpy as np
 import rclpy
 from adaptive_force_control_ros.mcap_checkpoint_writer import CheckpointingMcapWriter
 from adaptive_force_control_ros.node_runtime import clock_ns
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from adaptive_force_control.trajectories.reference_trajectory import SampledTrajectory
 from adaptive_force_control_ros import interface
 
 CALLS = 20_000
@@ -67,6 +70,35 @@ def new_named_values(ns: int, names: list[str], values: list[float]) -> JointSta
     msg.name = list(names)
     msg.position = [float(v) for v in values]
     return msg
+
+
+def new_reference(trajectory: SampledTrajectory) -> JointTrajectory:
+    msg = JointTrajectory()
+    msg.header.stamp = stamp(trajectory.start_ns)
+    msg.joint_names = ["r_f", "r_p"]
+    points = []
+    for i, t_ns in enumerate(trajectory.times_ns):
+        point = JointTrajectoryPoint()
+        point.positions = [0.0, *trajectory.motion[i].tolist()]
+        point.velocities = [0.0, *trajectory.motion_velocity[i].tolist()]
+        point.accelerations = [0.0, *trajectory.motion_acceleration[i].tolist()]
+        point.effort = [*trajectory.normal_force[i].tolist(), 0.0]
+        offset = t_ns - trajectory.start_ns
+        point.time_from_start = Duration(sec=offset // 1_000_000_000, nanosec=offset % 1_000_000_000)
+        points.append(point)
+    msg.points = points
+    return msg
+
+
+def reference_figures() -> None:
+    """/reference: a horizon of 201 points (1 s), every 0.5 s, from the trajectory node."""
+    times = tuple(range(0, 201 * 5_000_000, 5_000_000))
+    column = np.linspace(-0.2, 0.0, len(times))[:, None]
+    trajectory = SampledTrajectory(0, times, column, column, column, column - 15.0)
+    out = interface.ReferenceOut(["r_f"], ["r_p"])
+    before = per_call_us(lambda: new_reference(trajectory), calls=200)
+    after = per_call_us(lambda: out.message(trajectory), calls=200)
+    print(f"  {'/reference (201 points)':30s} {'trajectory':20s} {before:6.0f} -> {after:5.0f}   (every 0.5 s)")
 
 
 def main() -> None:
@@ -130,6 +162,7 @@ def main() -> None:
         totals.setdefault(owner, [0.0, 0.0])
         totals[owner][0] += before
         totals[owner][1] += after
+    reference_figures()
     clock = node.get_clock()
     now_before, now_after = per_call_us(lambda: clock.now().nanoseconds), per_call_us(lambda: clock_ns(clock))
     print(f"clock read, µs: clock.now().nanoseconds {now_before:.2f} -> clock_ns {now_after:.2f}")

@@ -57,8 +57,8 @@ def clock_message(ns: int) -> Clock:
     return Clock(clock=to_stamp(ns))
 
 
-def set_stamp(stamp: Time, ns: int) -> None:
-    """A Time set in place to ``ns`` (as to_stamp makes it)."""
+def set_stamp(stamp: Time | Duration, ns: int) -> None:
+    """A Time (or Duration) set in place to ``ns``, as to_stamp makes it (negative: sec < 0, 0 <= nanosec < 1e9)."""
     stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
 
 
@@ -138,26 +138,38 @@ def joint_state_by_name(msg: JointState, names: Sequence[str]) -> tuple[np.ndarr
     return np.array([msg.position[i] for i in order]), np.array([msg.velocity[i] for i in order])
 
 
-def reference_message(
-    constraint_names: Sequence[str], motion_names: Sequence[str], trajectory: SampledTrajectory
-) -> JointTrajectory:
-    """The trajectory as joint_trajectory_controller reads one: header stamp = start of the motion,
-    each point at ``time_from_start`` after it. r_f entries carry lambda_d in effort; r_p entries
-    carry r_pd, dr_pd, d2r_pd."""
-    m, p = len(constraint_names), len(motion_names)
-    msg = JointTrajectory()
-    msg.header.stamp = to_stamp(trajectory.start_ns)
-    msg.joint_names = [*constraint_names, *motion_names]
-    zeros_m, zeros_p = [0.0] * m, [0.0] * p
-    points = []
-    for i, t_ns in enumerate(trajectory.times_ns):
-        point = JointTrajectoryPoint()
-        point.positions = zeros_m + trajectory.motion[i].tolist()
-        point.velocities = zeros_m + trajectory.motion_velocity[i].tolist()
-        point.accelerations = zeros_m + trajectory.motion_acceleration[i].tolist()
-        point.effort = trajectory.normal_force[i].tolist() + zeros_p
-        offset = t_ns - trajectory.start_ns  # negative before the start: sec < 0, 0 <= nanosec < 1e9
-        point.time_from_start = Duration(sec=offset // 1_000_000_000, nanosec=offset % 1_000_000_000)
-        points.append(point)
-    msg.points = points
-    return msg
+class ReferenceOut:
+    """The /reference publisher's message, refilled per horizon, its points too (as many as the horizon has).
+
+    As joint_trajectory_controller reads a trajectory: header stamp = start of the motion, each
+    point at ``time_from_start`` after it (negative before the start: sec < 0, 0 <= nanosec < 1e9).
+    r_f entries carry lambda_d in effort; r_p entries carry r_pd, dr_pd, d2r_pd.
+    """
+
+    def __init__(self, constraint_names: Sequence[str], motion_names: Sequence[str]) -> None:
+        self.msg = JointTrajectory(joint_names=[*constraint_names, *motion_names])
+        self.zeros_m, self.zeros_p = [0.0] * len(constraint_names), [0.0] * len(motion_names)
+
+    def message(self, trajectory: SampledTrajectory) -> JointTrajectory:
+        msg = self.msg
+        start = trajectory.start_ns
+        set_stamp(msg.header.stamp, start)
+        if len(msg.points) != len(trajectory.times_ns):
+            msg.points = [JointTrajectoryPoint() for _ in trajectory.times_ns]
+        zeros_m, zeros_p = self.zeros_m, self.zeros_p
+        rows = zip(
+            msg.points,
+            trajectory.times_ns,
+            trajectory.motion.tolist(),
+            trajectory.motion_velocity.tolist(),
+            trajectory.motion_acceleration.tolist(),
+            trajectory.normal_force.tolist(),
+            strict=True,
+        )
+        for point, t_ns, motion, velocity, acceleration, normal_force in rows:
+            point.positions = zeros_m + motion
+            point.velocities = zeros_m + velocity
+            point.accelerations = zeros_m + acceleration
+            point.effort = normal_force + zeros_p
+            set_stamp(point.time_from_start, t_ns - start)
+        return msg

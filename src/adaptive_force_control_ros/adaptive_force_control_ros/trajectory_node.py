@@ -52,6 +52,7 @@ class TrajectoryNode(StoppableNode):
         self.point_period_ns = interface.sample_period_ns(params["sample_time"]) * params["point_stride"]
         self.points = max(2, round(params["horizon"] * 1e9 / self.point_period_ns) + 1)
         self.publisher = self.create_publisher(interface.JointTrajectory, interface.REFERENCE_TOPIC, interface.LOOP_QOS)
+        self.reference_out = interface.ReferenceOut(self.constraint_names, self.motion_names)
         self.create_subscription(interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, STATE_QOS)
         self.start_ns: int | None = None
         self.newest_ns: int | None = None
@@ -117,7 +118,7 @@ class TrajectoryNode(StoppableNode):
             return
         first = (self.newest_ns - self.start_ns) // self.point_period_ns
         chunk = sample_on_grid(self.reference_at, self.start_ns, self.point_period_ns, first, self.points)
-        self.publisher.publish(interface.reference_message(self.constraint_names, self.motion_names, chunk))
+        self.publisher.publish(self.reference_out.message(chunk))
         self.published_until = chunk.last_ns
 
 
