@@ -49,6 +49,21 @@ def test_knots_give_the_analytic_reference_bit_for_bit(paper_trajectory):
             np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
 
 
+def test_knots_taken_from_the_previous_chunk_equal_knots_evaluated_again(paper_trajectory):
+    """A horizon overlapping the last one reuses its knots: bit for bit what evaluation gives."""
+    previous = sample_on_grid(paper_trajectory.at, 7 * NS, PERIOD_NS, 100, 201)
+    for first, count in ((200, 201), (300, 1), (250, 20), (301, 50), (90, 30)):
+        reused = sample_on_grid(paper_trajectory.at, 7 * NS, PERIOD_NS, first, count, previous)
+        fresh = sample_on_grid(paper_trajectory.at, 7 * NS, PERIOD_NS, first, count)
+        assert reused.times_ns == fresh.times_ns
+        for name in ("motion", "motion_velocity", "motion_acceleration", "normal_force"):
+            np.testing.assert_array_equal(getattr(reused, name), getattr(fresh, name))
+    other_grid = sample_on_grid(paper_trajectory.at, 8 * NS, PERIOD_NS, 200, 201, previous)
+    np.testing.assert_array_equal(
+        other_grid.motion, sample_on_grid(paper_trajectory.at, 8 * NS, PERIOD_NS, 200, 201).motion
+    )
+
+
 def test_between_knots_motion_is_quintic_accurate_and_force_within_the_linear_bound(paper_trajectory):
     start = 1_700_000_000 * NS  # a wall-clock time base: only offsets from the start matter
     chunk = sample_on_grid(paper_trajectory.at, start, PERIOD_NS, 0, 401)

@@ -27,7 +27,7 @@ from adaptive_force_control.control.input_validation import (
     latest_known_ns,
 )
 from adaptive_force_control.scenario import SHARED_SCHEMA, TRAJECTORY_NODE, build_trajectory, trajectory_schema
-from adaptive_force_control.trajectories.reference_trajectory import sample_on_grid
+from adaptive_force_control.trajectories.reference_trajectory import SampledTrajectory, sample_on_grid
 from adaptive_force_control.trajectories.trajectory import Reference
 
 from . import interface
@@ -57,6 +57,7 @@ class TrajectoryNode(StoppableNode):
         self.start_ns: int | None = None
         self.newest_ns: int | None = None
         self.published_until: int | None = None  # last knot sent
+        self.last_chunk: SampledTrajectory | None = None  # its knots are reused by the next horizon
         self.waiting_logged = False
         lead = params["max_stamp_lead"]
         self.stamp_limits = InputLimits(math.inf, math.inf, math.inf, max_stamp_lead=lead, max_stamp_age=0.0)
@@ -117,7 +118,10 @@ class TrajectoryNode(StoppableNode):
                 )
             return
         first = (self.newest_ns - self.start_ns) // self.point_period_ns
-        chunk = sample_on_grid(self.reference_at, self.start_ns, self.point_period_ns, first, self.points)
+        chunk = sample_on_grid(
+            self.reference_at, self.start_ns, self.point_period_ns, first, self.points, self.last_chunk
+        )
+        self.last_chunk = chunk
         self.publisher.publish(self.reference_out.message(chunk))
         self.published_until = chunk.last_ns
 

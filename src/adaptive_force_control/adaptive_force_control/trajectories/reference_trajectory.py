@@ -109,27 +109,46 @@ def quintic_hermite(
 
 
 def sample_on_grid(
-    reference_at: Callable[[float], Reference], start_ns: int, period_ns: int, first: int, count: int
+    reference_at: Callable[[float], Reference],
+    start_ns: int,
+    period_ns: int,
+    first: int,
+    count: int,
+    previous: SampledTrajectory | None = None,
 ) -> SampledTrajectory:
     """Knots start_ns + j period_ns for j = first .. first + count - 1, from an analytic reference.
 
     Knot j is the analytic reference at t = j T (T = period_ns in seconds) after the start:
     the same number as an in-process run's sample j, and bit-identical in every chunk
-    published over the same grid.
+    published over the same grid. Knots that ``previous`` (a chunk of the same grid) holds
+    are taken from it rather than evaluated again.
     """
     if count < 1:
         raise TrajectoryError(f"a trajectory needs at least one point, got {count}")
     indices = range(first, first + count)
     times = tuple(start_ns + j * period_ns for j in indices)
     period = period_ns / NS
-    references = [reference_at(j * period) for j in indices]
+    reused = 0
+    if previous is not None and previous.start_ns == start_ns and previous.covers(times[0]):
+        offset = bisect.bisect_left(previous.times_ns, times[0])
+        reused = min(count, len(previous.times_ns) - offset)
+        if previous.times_ns[offset : offset + reused] != times[:reused]:
+            reused = 0
+    references = [reference_at(j * period) for j in indices[reused:]]
+
+    def column(name: str) -> np.ndarray:
+        fresh = [getattr(r, name) for r in references]
+        if reused:
+            fresh.insert(0, getattr(previous, name)[offset : offset + reused].ravel())
+        return np.concatenate(fresh).reshape(count, -1)
+
     return SampledTrajectory(
         start_ns,
         times,
-        np.array([r.motion for r in references]),
-        np.array([r.motion_velocity for r in references]),
-        np.array([r.motion_acceleration for r in references]),
-        np.array([r.normal_force for r in references]),
+        column("motion"),
+        column("motion_velocity"),
+        column("motion_acceleration"),
+        column("normal_force"),
     )
 
 

@@ -40,7 +40,7 @@ class Harmonics:
             cycle = (c, -s, -c, s)
             scale = a
             for k in range(order + 1):
-                out[k] += scale * cycle[k % 4]
+                out[k] += scale * cycle[k & 3]
                 scale *= w
         return out
 
@@ -64,6 +64,6 @@ class TaskTrajectory:
     force: tuple[Harmonics, ...]
 
     def at(self, t: float) -> Reference:
-        motion = np.array([h.derivatives(t, 2) for h in self.motion]).reshape(-1, 3)
-        force = np.array([h.derivatives(t, 0)[0] for h in self.force])
-        return Reference(t, motion[:, 0], motion[:, 1], motion[:, 2], force)
+        position, velocity, acceleration = zip(*(h.derivatives(t, 2) for h in self.motion), strict=True)
+        force = [h.derivatives(t, 0)[0] for h in self.force]
+        return Reference(t, np.array(position), np.array(velocity), np.array(acceleration), np.array(force))
