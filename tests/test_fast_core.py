@@ -25,7 +25,9 @@ from reference_runs import (
 )
 
 from adaptive_force_control import small_linalg
+from adaptive_force_control.analysis.metrics import compute_metrics
 from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.experiment import run
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ScaraRobot
 from adaptive_force_control.scenario import (
@@ -35,6 +37,7 @@ from adaptive_force_control.scenario import (
     build_surface,
     build_trajectory,
     load_scenario,
+    override_scenario,
 )
 from adaptive_force_control.surfaces.surface import ConstraintSurface, Semicircle
 
@@ -168,3 +171,12 @@ def test_conditioned_inverse_refuses_exactly_below_the_threshold(size):
         else:
             assert inverse is None and reported == pytest.approx(smallest, rel=1e-6)
     assert small_linalg.conditioned_inverse(np.zeros((size, size)), 1e-6)[0] is None
+
+
+def test_a_run_without_diagnostics_has_every_other_series_unchanged():
+    scenario = override_scenario(load_scenario(SCENARIO_DIRECTORY / "baseline.yaml"), {"experiment": {"duration": 1.0}})
+    full, lean = run(scenario), run(scenario, diagnostics=False)
+    assert set(full.series) - set(lean.series) == {"q_sigma_min"}
+    for name, values in lean.series.items():
+        np.testing.assert_array_equal(values, full.series[name], err_msg=name)
+    assert compute_metrics(lean.series) == compute_metrics(full.series)

@@ -54,6 +54,8 @@ SERIES_ORDER = (
     "friction_estimate",
     "q_sigma_min",
 )
+#: the series only a reader of diagnostics asks for (see run)
+DIAGNOSTIC_SERIES = ("q_sigma_min",)
 
 
 @dataclass
@@ -89,8 +91,12 @@ def stderr_progress(label: str) -> ProgressCallback:
     return report
 
 
-def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResult:
-    """Simulate the scenario; a plant fault ends the run early and is recorded, not raised."""
+def run(scenario: Scenario, progress: ProgressCallback | None = None, diagnostics: bool = True) -> RunResult:
+    """Simulate the scenario; a plant fault ends the run early and is recorded, not raised.
+
+    ``diagnostics`` false leaves out the series no metric needs (q_sigma_min, which costs an
+    evaluation of M(r) and Q (27) at every sample), as a sweep does.
+    """
     model = build_model(scenario.plant)  # the true robot (with the plant's payload, if any)
     surface = build_surface(scenario.plant)
     plant = build_plant(scenario.plant, model, surface)
@@ -109,7 +115,7 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
         sensing.tare_wrench(plant.measure())
     truth: dict[str, list] = {"normal_force": [], "force_error": [], "motion_error": []}
     steps = round(scenario.duration / scenario.sample_time)
-    rows: dict[str, list] = {name: [] for name in SERIES_ORDER}
+    rows: dict[str, list] = {name: [] for name in SERIES_ORDER if diagnostics or name not in DIAGNOSTIC_SERIES}
     termination, message, fault_time = "completed", "", None
     for k in range(steps + 1):
         try:
@@ -141,8 +147,9 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None) -> RunResu
                 "sliding_vector": signals.sliding_vector,
                 "parameter_estimate": signals.parameter_estimate,
                 "friction_estimate": signals.friction_estimate,
-                "q_sigma_min": signals.q_sigma_min,
             }
+            if diagnostics:
+                row["q_sigma_min"] = signals.q_sigma_min
             for name, value in row.items():
                 rows[name].append(value)
             if sensing.chain.enabled:
