@@ -1,4 +1,4 @@
-"""Command line of the in-process runner: one scenario, the paper's set, or a sensitivity study."""
+"""Command line of the in-process runner: one scenario, the paper's set, a sensitivity study or a sweep."""
 
 from __future__ import annotations
 
@@ -135,6 +135,53 @@ def run_sensitivity(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_sweep_file(args: argparse.Namespace) -> int:
+    """--sweep: every cell of the sweep file, then sweep.csv, sweep.json and sweep_map.png."""
+    from adaptive_force_control.sweeps.definition import load_sweep
+    from adaptive_force_control.sweeps.engines import ClusterUnavailableError, open_engine
+    from adaptive_force_control.sweeps.outputs import write_sweep_csv, write_sweep_json
+    from adaptive_force_control.sweeps.progress import ProgressBar, SilentProgress
+    from adaptive_force_control.sweeps.rows import METRICS, status_counts
+    from adaptive_force_control.sweeps.sweep import SweepInterruptedError, run_sweep
+
+    definition = load_sweep(args.sweep)
+    metric = args.metric or definition.metric
+    if metric not in METRICS:
+        raise ConfigError(f"--metric: must be one of {list(METRICS)}, got {metric!r}")
+    if args.cluster and args.workers:
+        raise ConfigError("--workers sets the local process pool; a --cluster has its own workers")
+    out_dir = args.out or Path("out") / f"sweep_{definition.name}"
+
+    progress = SilentProgress if args.quiet else ProgressBar
+    try:
+        with open_engine(args.workers, args.cluster) as engine:
+            result = run_sweep(definition, engine, progress, args.duration)
+    except ClusterUnavailableError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except SweepInterruptedError as error:
+        print(f"sweep {definition.name}: {error}", file=sys.stderr)
+        return 130
+    write_sweep_csv(result, out_dir / "sweep.csv")
+    write_sweep_json(result, out_dir / "sweep.json")
+    figure = None
+    if not args.no_figures:
+        from adaptive_force_control.sweeps.figure import plot_sweep
+
+        figure = plot_sweep(result, metric, out_dir)
+        if figure is None:
+            print(f"sweep {definition.name}: no map for a grid of more than two axes", file=sys.stderr)
+    counts = ", ".join(f"{count} {status}" for status, count in status_counts(result.rows).items())
+    print(
+        f"sweep {definition.name}: {len(result.rows)} cells of {result.duration:g} s ({counts}) in "
+        f"{result.wall_time:.1f} s on {result.engine}; results in {out_dir}"
+    )
+    if not result.complete:
+        print(f"sweep {definition.name}: interrupted; the cells not run are marked 'not run'", file=sys.stderr)
+        return 130
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="experiment",
@@ -145,6 +192,13 @@ def build_parser() -> argparse.ArgumentParser:
     mode.add_argument("--paper", action="store_true", help="run every Section 4 scenario and write report.md")
     mode.add_argument(
         "--sensitivity", action="store_true", help="rerun the paper set under each choice the paper leaves open"
+    )
+    mode.add_argument(
+        "--sweep",
+        type=Path,
+        metavar="FILE",
+        help="run every cell of a sweep file (a grid or a list of scenario overrides) on all cores and write "
+        "sweep.csv, sweep.json and sweep_map.png (default out/sweep_<name>; docs/sweeps.md)",
     )
     parser.add_argument(
         "--in-process", action="store_true", help="accepted for symmetry with run.sh; this runner is always in-process"
@@ -163,6 +217,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="the plant's physics: rigid, or mujoco (a URDF arm on a plane); default: the scenario's",
     )
+    parser.add_argument(
+        "--workers", type=int, default=None, help="--sweep: worker processes (default: every core; 1: this process)"
+    )
+    parser.add_argument(
+        "--metric", default=None, help="--sweep: the metric of the map (default: the sweep file's, else rms_e_f)"
+    )
+    parser.add_argument(
+        "--cluster",
+        default=None,
+        metavar="ADDRESS",
+        help="--sweep: run the cells on the Dask cluster at this scheduler address (needs the distributed package)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
@@ -173,11 +239,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.duration is not None and args.duration <= 0.0:
         print("error: --duration must be positive", file=sys.stderr)
         return 2
+    if args.workers is not None and args.workers < 1:
+        print("error: --workers must be at least 1", file=sys.stderr)
+        return 2
     try:
         if args.paper:
             return run_paper(args)
         if args.sensitivity:
             return run_sensitivity(args)
+        if args.sweep:
+            return run_sweep_file(args)
         return run_single(args)
     except ConfigError as error:
         print(f"configuration error: {error}", file=sys.stderr)

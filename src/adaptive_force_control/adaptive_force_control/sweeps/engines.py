@@ -126,12 +126,16 @@ class DaskEngine:
         return collected
 
 
+class ClusterUnavailableError(RuntimeError):
+    """--cluster cannot be used here: Dask's distributed package is not installed."""
+
+
 def connect_dask(address: str) -> Any:
-    """distributed.Client(address), or a clear error if the package is missing."""
+    """distributed.Client(address), or ClusterUnavailableError naming the package to install."""
     try:
         import distributed
     except ImportError:
-        raise RuntimeError(
+        raise ClusterUnavailableError(
             f"--cluster needs Dask's distributed scheduler: pip install {DISTRIBUTED_PACKAGE} "
             "(into the venv; requirements.txt pins it)"
         ) from None

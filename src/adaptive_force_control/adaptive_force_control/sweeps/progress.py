@@ -59,3 +59,16 @@ class ProgressBar:
             self._stream.flush()
         elif self.done < self.total:
             print(self.line(), file=self._stream, flush=True)
+
+
+class SilentProgress:
+    """A progress bar that shows nothing (``--quiet``)."""
+
+    def __init__(self, label: str, total: int) -> None:
+        self.label, self.total = label, total
+
+    def advance(self, cells: int) -> None:
+        """Nothing to show."""
+
+    def close(self) -> None:
+        """Nothing to end."""

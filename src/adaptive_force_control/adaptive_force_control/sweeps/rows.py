@@ -43,3 +43,11 @@ class SweepRow:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def status_counts(rows: list[SweepRow]) -> dict[str, int]:
+    """How many rows have each status, in order of first appearance."""
+    counts: dict[str, int] = {}
+    for row in rows:
+        counts[row.status] = counts.get(row.status, 0) + 1
+    return counts
