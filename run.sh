@@ -7,6 +7,8 @@
 #   ./run.sh --in-process [--scenario FILE] [--out DIR] ...   the same scenario in one process
 #   ./run.sh --paper --out DIR                                 all Section 4 scenarios + report.md
 #   ./run.sh --sensitivity                                     the paper's open modelling choices
+#   ./run.sh --sweep FILE [--out DIR] [--workers N] [--duration S] [--metric NAME] [--cluster ADDR] [--no-figures]
+#                                                              a grid or list of scenario overrides on all cores
 #   ./run.sh --replay BAG [player options]                     play a bag into the graph (--replay --help)
 #   ./run.sh --replay-controller BAG [--set NAME=VALUE ...]    a bag's inputs into a fresh controller
 #   ./run.sh --help
@@ -16,7 +18,7 @@ cd "$(dirname "$0")"
 in_process=false
 for arg in "$@"; do
   case "$arg" in
-    --in-process|--paper|--sensitivity) in_process=true ;;
+    --in-process|--paper|--sensitivity|--sweep) in_process=true ;;
   esac
 done
 source scripts/venv.sh

@@ -10,6 +10,8 @@ usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [-
                 [--composed [--recorder-in-process] | --separate]
                 [--out DIR] [--no-figures] [--startup-timeout S]
        ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
+       ./run.sh --sweep FILE [--out DIR] [--workers N] [--duration S] [--metric NAME] [--cluster ADDR] [--no-figures]
+                                   a grid or list of scenario overrides, in-process on all cores (docs/sweeps.md)
        ./run.sh --replay BAG [player options]   play a bag into the graph (./run.sh --replay --help)
        ./run.sh --replay-controller BAG ...     a bag's inputs into a fresh controller, new bag, commands compared
 

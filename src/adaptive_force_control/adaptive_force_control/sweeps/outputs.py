@@ -86,6 +86,7 @@ def sweep_summary(result: SweepResult) -> dict[str, Any]:
         "duration": result.duration,
         "engine": result.engine,
         "wall_time": result.wall_time,
+        "check_time": result.check_time,
         "complete": result.complete,
         "cells": len(result.rows),
         "status_counts": status_counts(result.rows),

@@ -47,6 +47,8 @@ class SweepResult:
     wall_time: float
     engine: str
     duration: float
+    #: of wall_time, the part spent building and checking the cells
+    check_time: float = 0.0
 
 
 def auto_batch_size(cells: int, workers: int) -> int:
@@ -108,6 +110,7 @@ def run_sweep(
     size = batch_size or auto_batch_size(len(definition.cells), engine.workers)
     total = len(definition.cells)
     built = build_cells(definition, base, engine, size, progress(f"{definition.name}: checking", total))
+    check_time = time.perf_counter() - start
     bar = progress(f"{definition.name}: running", total)
     collected = engine.map_batches(run_batch, _batches(built, size), bar.advance, _failed_rows)
     bar.close()
@@ -123,4 +126,5 @@ def run_sweep(
         wall_time=time.perf_counter() - start,
         engine=engine.description,
         duration=base.duration,
+        check_time=check_time,
     )
