@@ -8,7 +8,7 @@ adaptive_controller.force_gain (``count`` values from 0.005 to 0.1, all below Pr
 bound) on the scenario. One cell ("a scenario") is one in-process run of ``duration``
 simulated seconds (duration / T samples of plant, controller and sensing) plus its metrics.
 Prints the wall time (checking the cells and running them), cells per second, the mean and
-spread of a cell's own wall time, the serial estimate (the sum of the cells' wall times, what
+spread of a cell's own wall time, the machine's load, the serial estimate (the sum of the cells' wall times, what
 one process would take) and the speed-up over it.
 """
 
@@ -55,6 +55,7 @@ def main() -> None:
     parser.add_argument("--scenario", type=Path, default=ROOT / "config" / "scenarios" / "baseline.yaml")
     args = parser.parse_args()
     workers = args.workers or os.cpu_count() or 1
+    load_before = os.getloadavg()[0]
     batch = args.batch_size or auto_batch_size(args.count, workers)
     with tempfile.TemporaryDirectory() as directory:
         definition = load_sweep(gain_sweep_file(Path(directory), args.scenario, args.count, args.duration))
@@ -68,6 +69,10 @@ def main() -> None:
         f"({round(args.duration / 0.005)} samples at T = 5 ms) + its metrics"
     )
     print(f"engine: {result.engine}, {batch} cells per batch; outcome: {status_counts(result.rows)}")
+    print(
+        f"machine: {os.cpu_count()} cores, 1-minute load average {load_before:.1f} before, "
+        f"{os.getloadavg()[0]:.1f} after"
+    )
     print(
         f"wall time: {result.wall_time:.1f} s (checking the cells {result.check_time:.1f} s, "
         f"running them {running:.1f} s); {args.count / result.wall_time:.1f} cells/s"

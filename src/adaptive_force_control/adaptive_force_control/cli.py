@@ -148,6 +148,8 @@ def run_sweep_file(args: argparse.Namespace) -> int:
     metric = args.metric or definition.metric
     if metric not in METRICS:
         raise ConfigError(f"--metric: must be one of {list(METRICS)}, got {metric!r}")
+    if args.engine:
+        raise ConfigError("--engine does not apply to --sweep: set plant_sim.engine in the sweep file or its scenario")
     if args.cluster and args.workers:
         raise ConfigError("--workers sets the local process pool; a --cluster has its own workers")
     out_dir = args.out or Path("out") / f"sweep_{definition.name}"
@@ -186,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="experiment",
         description="Run the adaptive motion/force controller against the simulated plant in one process "
-        "(no ROS graph) and write metrics.json, timeseries.csv and figures.",
+        "(no ROS graph) and write metrics.json, timeseries.csv and figures; or run a sweep file's cells (--sweep).",
     )
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--paper", action="store_true", help="run every Section 4 scenario and write report.md")

@@ -178,6 +178,8 @@ def load_sweep(path: str | Path) -> SweepDefinition:
     name = document.get("name", path.stem)
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{path}: name: expected a string, got {name!r}")
+    if not isinstance(document.get("description", ""), str):
+        raise ConfigError(f"{path}: description: expected a string, got {document['description']!r}")
     duration = document.get("duration")
     if duration is not None and (isinstance(duration, bool) or not isinstance(duration, int | float) or duration <= 0):
         raise ConfigError(f"{path}: duration: expected a positive number of seconds, got {duration!r}")
