@@ -88,7 +88,7 @@ def _line(ax: plt.Axes, result: SweepResult, metric: str) -> None:
     ((key, axis_values),) = result.definition.axes.items()
     x, numeric = _positions(axis_values)
     y = np.array([_value(row, metric) for row in result.rows])
-    ax.plot(x, y, "o-", color="tab:blue", label=STABLE)
+    ax.plot(x, y, "o-", color="tab:blue", label="cells")
     diverged = np.array([row.status == DIVERGED for row in result.rows])
     if diverged.any():
         ax.plot(x[diverged], y[diverged], "x", color="red", markersize=12, mew=2, label=DIVERGED)
@@ -113,15 +113,11 @@ def _bars(ax: plt.Axes, result: SweepResult, metric: str) -> None:
         if row.status == DIVERGED:
             bar.set_hatch("xx")
             bar.set_edgecolor("red")
-        if row.status != STABLE or not np.isfinite(value):
-            ax.annotate(
-                _mark(row),
-                (bar.get_x() + bar.get_width() / 2, 0.02),
-                xycoords=("data", "axes fraction"),
-                ha="center",
-                fontsize=7,
-                rotation=90,
-            )
+        centre = bar.get_x() + bar.get_width() / 2
+        if np.isfinite(value) and row.status != STABLE:  # above its bar
+            ax.annotate(_mark(row).replace("\n", " "), (centre, value), ha="center", va="bottom", fontsize=7)
+        elif not np.isfinite(value):  # no bar: at the bottom
+            ax.annotate(_mark(row), (centre, 0.02), xycoords=("data", "axes fraction"), ha="center", fontsize=7)
     ax.set_xticks(x, [row.name for row in result.rows], rotation=30, ha="right")
     if isinstance(_norm(y), LogNorm):
         ax.set_yscale("log")
