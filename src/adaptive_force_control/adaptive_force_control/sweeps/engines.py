@@ -1,10 +1,11 @@
 """Where a sweep's batches run: in this process, on a local process pool, or on a Dask cluster.
 
 Each engine calls ``function(batch)`` for every batch and hands back every item the calls
-returned, in completion order (callers order them). Ctrl-C stops cleanly: batches not yet
-started are cancelled, running ones return what they finished (the pool's workers stop
-between two cells), and ``interrupted`` is set. A batch whose call raises (a worker that
-died, say) gives ``on_error(batch, error)``'s items instead, so no batch is lost silently.
+returned, in completion order (callers order them and drop an item collected twice).
+Ctrl-C stops cleanly: batches not yet started are cancelled, running ones return what they
+finished (the pool's workers stop between two cells), and ``interrupted`` is set. A batch
+whose call raises (a worker that died, say) gives ``on_error(batch, error)``'s items
+instead, so no batch is lost silently.
 """
 
 from __future__ import annotations
@@ -74,12 +75,13 @@ class ProcessPoolEngine:
 
         def take(done: set[Future]) -> None:
             for future in done:
-                batch = pending.pop(future)
                 if future.cancelled():
+                    del pending[future]
                     continue
                 error = future.exception()
-                items = on_error(batch, error) if error is not None else future.result()
+                items = on_error(pending[future], error) if error is not None else future.result()
                 collected.items.extend(items)
+                del pending[future]  # only now: a Ctrl-C before this collects the batch again, never loses it
                 on_done(len(items))
 
         try:
