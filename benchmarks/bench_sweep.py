@@ -1,7 +1,7 @@
 """Benchmark of scenario sweeps: prints figures, asserts nothing.
 
     PYTHONPATH=src/adaptive_force_control .venv/bin/python benchmarks/bench_sweep.py \
-        [--count 1000] [--duration 2.0] [--workers N] [--batch-size B] [--scenario FILE]
+        [--count 1000] [--duration 1.0] [--workers N] [--batch-size B] [--scenario FILE]
 
 Runs one sweep of ``count`` cells through the same path as ``./run.sh --sweep``: a grid over
 adaptive_controller.force_gain (``count`` values from 0.005 to 0.1, all below Property 6's
@@ -49,7 +49,7 @@ def gain_sweep_file(directory: Path, scenario: Path, count: int, duration: float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--count", type=int, default=1000, help="cells (scenarios) in the sweep")
-    parser.add_argument("--duration", type=float, default=2.0, help="simulated seconds per scenario")
+    parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds per scenario")
     parser.add_argument("--workers", type=int, default=None, help="worker processes (default: every core)")
     parser.add_argument("--batch-size", type=int, default=None, help="cells per submission (default: automatic)")
     parser.add_argument("--scenario", type=Path, default=ROOT / "config" / "scenarios" / "baseline.yaml")
