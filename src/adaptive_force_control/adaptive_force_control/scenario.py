@@ -9,6 +9,8 @@ and the defaults are the paper's baseline of Section 4.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -749,9 +751,28 @@ def force_coupling_peak(
 
 def _check_scenario(scenario: Scenario) -> None:
     """Cross-node checks: the reference stays on the surface, presses, and K_f meets Property 6."""
-    model, surface = build_model(scenario.plant), build_surface(scenario.plant)
-    trajectory = build_trajectory(scenario.trajectory)
-    times = np.linspace(0.0, scenario.duration, 401)
+    peak = _path_coupling_peak(
+        json.dumps(scenario.plant, sort_keys=True), json.dumps(scenario.trajectory, sort_keys=True), scenario.duration
+    )
+    force_gain = np.array(scenario.controller["force_gain"])
+    bound = (1.0 + np.array(scenario.controller["force_feedback_gain"])) / peak
+    if np.any(force_gain >= bound):
+        raise ConfigError(
+            f"{CONTROLLER_NODE}.force_gain: K_f = {force_gain.tolist()} is not below Property 6's bound "
+            f"{np.round(bound, 4).tolist()} ((1 + G_f) / sup M_12 M_22^-1 M_21 along the reference path, "
+            "true parameters): H of (11) would not be positive definite"
+        )
+
+
+@functools.lru_cache(maxsize=64)
+def _path_coupling_peak(plant_json: str, trajectory_json: str, duration: float) -> float:
+    """The reference path's checks and force_coupling_peak along it, for the plant and trajectory
+    parameters (as JSON: the cache key, so that scenarios differing only in controller gains, as
+    a sweep's cells do, share one evaluation); raises ConfigError when the path is unusable."""
+    plant, trajectory_params = json.loads(plant_json), json.loads(trajectory_json)
+    model, surface = build_model(plant), build_surface(plant)
+    trajectory = build_trajectory(trajectory_params)
+    times = np.linspace(0.0, duration, 401)
     references = [trajectory.at(t) for t in times]
     motions = np.array([ref.motion for ref in references])
     lower, upper = surface.motion_limits()
@@ -766,22 +787,12 @@ def _check_scenario(scenario: Scenario) -> None:
             f"{TRAJECTORY_NODE}.force: lambda_d must stay negative (pressing on the surface); "
             f"it reaches {forces.max():.4g} N"
         )
-    for motion in np.vstack([motions, [scenario.plant["initial_motion"]]]):
+    for motion in np.vstack([motions, [plant["initial_motion"]]]):
         try:
-            state_on_surface(model, surface, motion, np.zeros_like(motion), scenario.plant["elbow"])
+            state_on_surface(model, surface, motion, np.zeros_like(motion), plant["elbow"])
         except ValueError as error:
             raise ConfigError(f"{TRAJECTORY_NODE}.motion: r_p = {motion.tolist()} m: {error}") from None
-    peak = force_coupling_peak(
-        model, surface, true_parameters(scenario.plant, model), motions[::8], scenario.plant["elbow"]
-    )
-    force_gain = np.array(scenario.controller["force_gain"])
-    bound = (1.0 + np.array(scenario.controller["force_feedback_gain"])) / peak
-    if np.any(force_gain >= bound):
-        raise ConfigError(
-            f"{CONTROLLER_NODE}.force_gain: K_f = {force_gain.tolist()} is not below Property 6's bound "
-            f"{np.round(bound, 4).tolist()} ((1 + G_f) / sup M_12 M_22^-1 M_21 along the reference path, "
-            "true parameters): H of (11) would not be positive definite"
-        )
+    return force_coupling_peak(model, surface, true_parameters(plant, model), motions[::8], plant["elbow"])
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -48,7 +48,7 @@ def run_cell(cell: CellSpec, scenario: Scenario) -> SweepRow:
     """experiment.run and compute_metrics of one cell; an exception becomes a failed row."""
     start = time.perf_counter()
     try:
-        result = run(scenario)
+        result = run(scenario, diagnostics=False)
         metrics = compute_metrics(result.series, scenario.experiment["divergence_threshold"], result.fault_time)
     except Exception as error:  # a cell's failure is its row, never the sweep's
         return SweepRow(
