@@ -23,9 +23,10 @@ and one log per process, DIR/logs/<process>.log.
 
 Process layout (the nodes, topics, parameters and bag are the same in each):
   composed     plant_sim, trajectory and adaptive_controller in one process (composed_stack),
-               the recorder in its own: the default in lockstep and real-time mode
+               the recorder in its own: the default in lockstep
   all-in-one   --composed --recorder-in-process: the recorder in that process too
-  separate     one process per node, as on a real robot: the default with --free-running
+  separate     one process per node, as on a real robot: the default with --realtime and
+               --free-running
 
   --scenario FILE      scenario parameter file (default config/scenarios/baseline.yaml)
   --duration S         simulated time in s (default: the scenario's experiment.duration)
@@ -93,8 +94,10 @@ if [ -n "$jitter" ]; then
   [[ "$jitter" == *.* ]] || jitter="$jitter.0"
 fi
 if [ -z "$layout" ]; then
-  layout=composed
-  [ "$mode" = free_running ] && layout=separate
+  # Lockstep runs fastest composed; on the wall clock the separate processes kept the shorter
+  # latency tail (docs/performance.md, process layouts).
+  layout=separate
+  [ "$mode" = lockstep ] && layout=composed
 fi
 if $recorder_in_process && [ "$layout" != composed ]; then
   echo "error: --recorder-in-process needs the composed layout (--composed)" >&2
