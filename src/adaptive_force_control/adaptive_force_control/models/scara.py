@@ -29,6 +29,8 @@ class ScaraRobot(RobotModel):
         if self.l1 <= 0.0 or self.l2 <= 0.0:
             raise ValueError(f"link lengths must be positive, got {link_lengths}")
         self.base = np.array(base_position, dtype=float)
+        #: g(q) = 0 in the horizontal plane: the closed forms skip it unless a subclass gives one
+        self._horizontal = type(self).gravity_basis is ScaraRobot.gravity_basis
 
     # The matrices of (40) below come from scalar closed forms: for a 2-joint arm numpy's cost is
     # per call, not per entry, so each is one array built from floats. The per-parameter bases
@@ -69,7 +71,8 @@ class ScaraRobot(RobotModel):
         """C(q, qd) qd + g(q) of (40) (g = 0 in the horizontal plane, unless gravity_basis says otherwise)."""
         h = float(beta[0]) * math.sin(q[1])
         qd1, qd2 = qd.tolist()
-        return np.array([-h * qd2 * (2.0 * qd1 + qd2), h * qd1 * qd1]) + self.gravity(q, beta)
+        coriolis = np.array([-h * qd2 * (2.0 * qd1 + qd2), h * qd1 * qd1])
+        return coriolis if self._horizontal else coriolis + self.gravity(q, beta)
 
     def regressor(
         self, q: np.ndarray, qd: np.ndarray, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool = True
@@ -85,7 +88,7 @@ class ScaraRobot(RobotModel):
                 [c2 * a1 + s2 * qd1 * w1, a1 + a2, 0.0],
             ]
         )
-        return y + self.gravity_basis(q).T if gravity else y
+        return y + self.gravity_basis(q).T if gravity and not self._horizontal else y
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         return self._position(*self._angles(q))
