@@ -91,15 +91,21 @@ def validate_section(section: str, values: dict[str, Any], schema: dict[str, Spe
     return result
 
 
+def read_yaml_document(path: str | Path, kind: str) -> Any:
+    """The YAML document in ``path``; a missing file or bad YAML is a ConfigError naming the ``kind`` of file."""
+    path = Path(path)
+    try:
+        return yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {kind}") from None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+
+
 def read_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read a ROS 2 parameter file: {node: {ros__parameters: {...}}} -> {node: {dotted: value}}."""
     path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such parameter file") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    document = read_yaml_document(path, "parameter file")
     if not isinstance(document, dict):
         raise ConfigError(f"{path}: expected a mapping of node names to ros__parameters")
     sections = {}

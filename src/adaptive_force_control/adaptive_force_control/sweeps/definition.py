@@ -14,9 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from adaptive_force_control.parameters import SHARED_SECTION, ConfigError
+from adaptive_force_control.parameters import SHARED_SECTION, ConfigError, read_yaml_document
 from adaptive_force_control.scenario import (
     CONTROLLER_NODE,
     EXPERIMENT_SECTION,
@@ -162,12 +160,7 @@ def _scenario_path(where: Path, value: Any) -> Path:
 def load_sweep(path: str | Path) -> SweepDefinition:
     """Read and check a sweep file's structure; the cells' parameters are checked when they are built."""
     path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such sweep file") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
+    document = read_yaml_document(path, "sweep file")
     if not isinstance(document, dict):
         raise ConfigError(f"{path}: expected a mapping with the keys {', '.join(TOP_LEVEL_KEYS)}")
     for key in document:
