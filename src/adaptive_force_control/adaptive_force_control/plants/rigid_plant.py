@@ -205,7 +205,7 @@ class ConstrainedPlant:
         self.torque = np.zeros(model.dof) if initial_torque is None else np.asarray(initial_torque, dtype=float)
         self.max_constraint_drift = 0.0
         self._stage: _StageDynamics | None = None  # see _solve
-        self._geometry_memo: tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+        self._geometry_memo: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
         self.reversals: list[float] = []  # times the sliding velocity reached zero (with friction)
         self._lower, self._upper = surface.motion_limits()
         self._check_configuration()
@@ -536,21 +536,20 @@ class ConstrainedPlant:
         return motion_velocity / speed
 
     # ------------------------------------------------------------ constraint and checks
-    def _geometry(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """r(q), J_x and J_q = J_x J at a configuration; kept for the last q (compared by identity),
+    def _geometry(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """r(q) and J_q = J_x J at a configuration; kept for the last q (compared by identity),
         which the projection at the end of a step and the configuration check share."""
         memo = self._geometry_memo
         if memo is not None and memo[0] is q:
             return memo[1]
         x = self.model.forward_kinematics(q)
-        task_jacobian = self.surface.task_jacobian(x)
-        geometry = self.surface.task_coordinates(x), task_jacobian, task_jacobian @ self.model.jacobian(q)
+        geometry = self.surface.task_coordinates(x), self.surface.task_jacobian(x) @ self.model.jacobian(q)
         self._geometry_memo = (q, geometry)
         return geometry
 
     def _constraint_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = self.surface.constraint_count
-        r, _, jq = self._geometry(q)
+        r, jq = self._geometry(q)
         return r[:m], jq[:m]
 
     def _project_position(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -583,7 +582,7 @@ class ConstrainedPlant:
             )
 
     def _check_configuration(self) -> None:
-        r, _, jq = self._geometry(self.q)
+        r, jq = self._geometry(self.q)
         smallest = small_linalg.smallest_singular_value(jq)
         if smallest < self.min_singular_value:
             raise SingularJacobianError(

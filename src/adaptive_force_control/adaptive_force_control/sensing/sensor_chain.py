@@ -59,9 +59,7 @@ class SensorChannel:
         self.drop_probability = float(drop_probability)
         self.noise_rng = noise_rng
         self.drop_rng = drop_rng
-        self.offset = np.zeros_like(self.bias)  # what the last tare subtracts
-        self._shift = self.bias - self.offset  # added to every reading
-        self._shifted = bool(self._shift.any())
+        self._set_offset(np.zeros_like(self.bias))
         self._noisy = bool(np.any(self.noise_std > 0.0))
         self._line: deque[_Sampled] = deque()
         self.dropped = 0  # messages lost so far
@@ -98,8 +96,12 @@ class SensorChannel:
         It takes the noise-free reading (bias included), as a tare averaged over many samples
         would; it removes the bias only if the true load was zero at that moment.
         """
-        self.offset = self.bias + np.asarray(true_values, dtype=float)
-        self._shift = self.bias - self.offset
+        self._set_offset(self.bias + np.asarray(true_values, dtype=float))
+
+    def _set_offset(self, offset: np.ndarray) -> None:
+        """What a tare subtracts from now on, and the shift bias - offset every reading then gets."""
+        self.offset = offset
+        self._shift = self.bias - offset
         self._shifted = bool(self._shift.any())
 
 

@@ -40,7 +40,7 @@ class Harmonics:
             cycle = (c, -s, -c, s)
             scale = a
             for k in range(order + 1):
-                out[k] += scale * cycle[k & 3]
+                out[k] += scale * cycle[k % 4]
                 scale *= w
         return out
 
