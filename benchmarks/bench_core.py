@@ -16,9 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adaptive_force_control.control.controller import Measurement
-from adaptive_force_control.experiment import run
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.scenario import (
     build_controller,
     build_model,
     build_plant,
@@ -27,6 +25,8 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.experiment import run
 
 
 def percentiles(samples_ns: list[int]) -> str:

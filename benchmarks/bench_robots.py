@@ -16,8 +16,8 @@ from pathlib import Path
 from bench_core import percentiles, step_timings
 
 from adaptive_force_control.analysis.robot_errors import tracking_errors
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.experiment import run
-from adaptive_force_control.scenario import load_scenario, override_scenario
 
 ENGINES = ("rigid", "mujoco")
 

@@ -44,7 +44,7 @@ def in_process_wall(duration: float) -> float:
     code = (
         "import sys, time\n"
         "from adaptive_force_control.experiment import run\n"
-        "from adaptive_force_control.scenario import load_scenario, override_scenario\n"
+        "from adaptive_force_control.configuration.scenario import load_scenario, override_scenario\n"
         "scenario = override_scenario(load_scenario(sys.argv[1]), {'experiment': {'duration': float(sys.argv[2])}})\n"
         "start = time.perf_counter(); run(scenario); print(time.perf_counter() - start)\n"
     )

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from adaptive_force_control.analysis.metrics import compute_metrics, error_metrics
+from adaptive_force_control.configuration.scenario import Scenario, load_scenario, override_scenario
 from adaptive_force_control.experiment import RunResult, run
-from adaptive_force_control.scenario import Scenario, load_scenario, override_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"

@@ -70,7 +70,7 @@ export PYTHONPATH="$PWD/src/adaptive_force_control:$PWD/src/adaptive_force_contr
 import sys
 from pathlib import Path
 from adaptive_force_control.control.control_loop import ControlLoop
-from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control_ros.bag_parameters import parameter_file_text
 from adaptive_force_control_ros.bag_rerun import controller_parameters, parse_settings
 bag, target, scenario, *sets = sys.argv[1:]

@@ -21,7 +21,7 @@ from adaptive_force_control_ros.bag_parameters import PARAMETERS_RECORD, paramet
 from bag_files import copy_bag
 from ros_processes import ROOT, isolated_env, run_sh
 
-from adaptive_force_control.scenario import load_scenario
+from adaptive_force_control.configuration.scenario import load_scenario
 
 SCENARIOS = ROOT / "config" / "scenarios"
 DURATION = "2"

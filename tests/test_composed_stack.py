@@ -15,8 +15,8 @@ from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.highlevel import AnyReader
 from stack_comparison import BASELINE, LOOP_TOPICS, assert_run_matches_in_process, assert_series_match
 
+from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.experiment import run
-from adaptive_force_control.scenario import load_scenario
 
 COMPOSED = "adaptive_force_control_ros.composed"
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from adaptive_force_control.cli import main
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import load_scenario, override_scenario
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 
 SCENARIOS = Path("config/scenarios")
 

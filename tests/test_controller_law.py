@@ -6,15 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_force_control.control.controller import Measurement, q_matrix
-from adaptive_force_control.control.task_space import (
-    augmented_inertia,
-    coriolis_basis,
-    inertia_basis,
-    task_kinematics,
-)
-from adaptive_force_control.plants.rigid_plant import state_on_surface
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.scenario import (
     build_controller,
     build_model,
     build_plant,
@@ -23,6 +15,14 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
+from adaptive_force_control.control.controller import Measurement, q_matrix
+from adaptive_force_control.control.task_space import (
+    augmented_inertia,
+    coriolis_basis,
+    inertia_basis,
+    task_kinematics,
+)
+from adaptive_force_control.plants.rigid_plant import state_on_surface
 from adaptive_force_control.trajectories.trajectory import Reference
 
 BASELINE = "config/scenarios/baseline.yaml"

@@ -26,11 +26,7 @@ from reference_runs import (
 
 from adaptive_force_control import small_linalg
 from adaptive_force_control.analysis.metrics import compute_metrics
-from adaptive_force_control.control.controller import Measurement
-from adaptive_force_control.experiment import run
-from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.models.scara import ScaraRobot
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.scenario import (
     build_controller,
     build_model,
     build_plant,
@@ -39,6 +35,10 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.experiment import run
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.models.scara import ScaraRobot
 from adaptive_force_control.surfaces.surface import ConstraintSurface, Semicircle
 
 #: gf_1 is the paper's unstable example: its force oscillation grows about 20-fold every 50 ms

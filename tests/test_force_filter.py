@@ -9,10 +9,8 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
-from adaptive_force_control.control.controller import Measurement
-from adaptive_force_control.control.force_filter import FirstOrderLowPass
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import (
     build_controller,
     build_model,
     build_plant,
@@ -21,6 +19,8 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.control.force_filter import FirstOrderLowPass
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 T = 0.005

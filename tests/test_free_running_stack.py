@@ -22,8 +22,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from adaptive_force_control.analysis.metrics import compute_metrics
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.experiment import run
-from adaptive_force_control.scenario import load_scenario, override_scenario
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 

@@ -13,6 +13,16 @@ import numpy as np
 import pytest
 
 from adaptive_force_control import scenario as scenario_module
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import (
+    build_controller,
+    build_model,
+    build_plant,
+    build_surface,
+    build_trajectory,
+    load_scenario,
+    override_scenario,
+)
 from adaptive_force_control.control import controller as controller_module
 from adaptive_force_control.control.controller import (
     ESTIMATOR_LAW,
@@ -22,16 +32,6 @@ from adaptive_force_control.control.controller import (
     project_onto_bounds,
 )
 from adaptive_force_control.experiment import run
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import (
-    build_controller,
-    build_model,
-    build_plant,
-    build_surface,
-    build_trajectory,
-    load_scenario,
-    override_scenario,
-)
 
 BASELINE = "config/scenarios/baseline.yaml"
 TRUE_BETA = np.array([0.363, 0.353, 3.694])

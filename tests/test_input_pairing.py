@@ -4,9 +4,7 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
-from adaptive_force_control.control.controller import Measurement
-from adaptive_force_control.control.input_pairing import InputPairing, Level
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.scenario import (
     build_controller,
     build_model,
     build_plant,
@@ -14,6 +12,8 @@ from adaptive_force_control.scenario import (
     build_trajectory,
     load_scenario,
 )
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.control.input_pairing import InputPairing, Level
 from adaptive_force_control.trajectories.reference_trajectory import sample_on_grid
 from adaptive_force_control.trajectories.trajectory import Harmonics, TaskTrajectory
 

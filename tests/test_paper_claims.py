@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from adaptive_force_control.analysis.claims import PAPER_SCENARIOS, evaluate_claims, run_data
+from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.control import controller as controller_module
 from adaptive_force_control.experiment import run, run_many
-from adaptive_force_control.scenario import load_scenario
 
 TRUE_BETA = np.array([0.363, 0.353, 3.694])
 

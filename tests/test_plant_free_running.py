@@ -25,9 +25,15 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import (
+    build_model,
+    build_plant,
+    build_surface,
+    load_scenario,
+    override_scenario,
+)
 from adaptive_force_control.control.task_space import task_kinematics
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import build_model, build_plant, build_surface, load_scenario, override_scenario
 from adaptive_force_control.sensing.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"

@@ -36,7 +36,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from adaptive_force_control.parameters import read_parameter_file
+from adaptive_force_control.configuration.parameters import read_parameter_file
 
 REPO = Path(__file__).resolve().parents[1]
 MATCH_TIMEOUT = 15.0

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
-from adaptive_force_control.scenario import build_trajectory, load_scenario
+from adaptive_force_control.configuration.scenario import build_trajectory, load_scenario
 from adaptive_force_control.trajectories.reference_trajectory import (
     NS,
     ReferenceBuffer,

@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_force_control.model_builders import build_model
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.robot_builders import build_model
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.models.robot_description import read_robot_description
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import load_scenario, override_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 UR5_FILE = "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"

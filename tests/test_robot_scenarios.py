@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from adaptive_force_control.analysis.robot_errors import tracking_errors
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.experiment import run
-from adaptive_force_control.scenario import load_scenario, override_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 

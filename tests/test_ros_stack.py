@@ -19,8 +19,8 @@ from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.highlevel import AnyReader
 from stack_comparison import BASELINE, LOOP_TOPICS, SAMPLES, assert_run_matches_in_process
 
+from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.experiment import run
-from adaptive_force_control.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")

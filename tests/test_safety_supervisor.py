@@ -13,16 +13,8 @@ import numpy as np
 import pytest
 
 from adaptive_force_control import experiment
-from adaptive_force_control.control.safety import (
-    ContactState,
-    SafeTorque,
-    SafetyLimits,
-    SafetySupervisor,
-    TorqueLimitAction,
-)
-from adaptive_force_control.control.supervised_control import SupervisedController
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import (
     CONTROLLER_SCHEMA,
     RUNTIME_PARAMETERS,
     apply_runtime_settings,
@@ -34,6 +26,14 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
+from adaptive_force_control.control.safety import (
+    ContactState,
+    SafeTorque,
+    SafetyLimits,
+    SafetySupervisor,
+    TorqueLimitAction,
+)
+from adaptive_force_control.control.supervised_control import SupervisedController
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 INTERVAL = 1.0 / 64  # with rate 64 N m/s one sample may change the torque by exactly 1 N m

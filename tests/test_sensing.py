@@ -6,9 +6,15 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import (
+    build_model,
+    build_plant,
+    build_surface,
+    load_scenario,
+    override_scenario,
+)
 from adaptive_force_control.experiment import run
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import build_model, build_plant, build_surface, load_scenario, override_scenario
 from adaptive_force_control.sensing.sensor_chain import SensingSettings, SensorChain, SensorChannel
 from adaptive_force_control.sensing.sensor_frames import sensor_reading
 

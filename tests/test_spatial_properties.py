@@ -6,8 +6,8 @@ the regressors from task_space, so (15) is checked against an independent implem
 import numpy as np
 import pytest
 
+from adaptive_force_control.configuration.robot_builders import rpy_rotation
 from adaptive_force_control.control import task_space
-from adaptive_force_control.model_builders import rpy_rotation
 from adaptive_force_control.models.robot_description import read_robot_description
 from adaptive_force_control.models.urdf_robot import UrdfRobot
 from adaptive_force_control.surfaces.cylinder import Cylinder

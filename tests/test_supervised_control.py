@@ -11,9 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_force_control.control.controller import Measurement
-from adaptive_force_control.control.supervised_control import ResumeBlend, smoothstep
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.scenario import (
     build_model,
     build_plant,
     build_supervised_controller,
@@ -22,6 +20,8 @@ from adaptive_force_control.scenario import (
     load_scenario,
     override_scenario,
 )
+from adaptive_force_control.control.controller import Measurement
+from adaptive_force_control.control.supervised_control import ResumeBlend, smoothstep
 from adaptive_force_control.trajectories.trajectory import Reference
 
 BASELINE = Path(__file__).resolve().parent.parent / "config" / "scenarios" / "baseline.yaml"

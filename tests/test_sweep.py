@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from adaptive_force_control.analysis.metrics import compute_metrics
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.experiment import run
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import load_scenario, override_scenario
 from adaptive_force_control.sweeps import cells
 from adaptive_force_control.sweeps.definition import load_sweep
 from adaptive_force_control.sweeps.engines import ClusterUnavailableError, open_engine

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from adaptive_force_control.analysis.metrics import compute_metrics, estimate_errors
-from adaptive_force_control.scenario import build_trajectory, load_scenario
+from adaptive_force_control.configuration.scenario import build_trajectory, load_scenario
 from adaptive_force_control.trajectories.trajectory import Harmonics
 
 

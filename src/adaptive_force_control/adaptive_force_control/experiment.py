@@ -21,9 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from adaptive_force_control.control.task_space import SingularJacobianError
-from adaptive_force_control.plants.rigid_plant import PlantFaultError
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.scenario import (
     Scenario,
     build_model,
     build_plant,
@@ -32,6 +30,8 @@ from adaptive_force_control.scenario import (
     build_surface,
     build_trajectory,
 )
+from adaptive_force_control.control.task_space import SingularJacobianError
+from adaptive_force_control.plants.rigid_plant import PlantFaultError
 from adaptive_force_control.sensing.lockstep_sensing import LockstepSensing
 
 #: per-sample columns: name -> number of entries is taken from the data

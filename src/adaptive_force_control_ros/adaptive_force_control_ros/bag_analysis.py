@@ -203,14 +203,14 @@ def plant_true_parameters(plant: dict[str, Any]) -> list[float]:
     """The plant's true beta: its ``parameters``, or (parameters_source = description) its URDF's with the payload."""
     if plant.get("parameters_source", "list") != "description":
         return list(plant["parameters"])
-    from adaptive_force_control.model_builders import build_model, true_parameters
+    from adaptive_force_control.configuration.robot_builders import build_model, true_parameters
 
     return true_parameters(plant, build_model(plant)).tolist()
 
 
 def truth_from_scenario(path: Path) -> PlantTruth:
     """The true beta and mu of a scenario file's plant_sim section."""
-    from adaptive_force_control.scenario import load_scenario
+    from adaptive_force_control.configuration.scenario import load_scenario
 
     plant = load_scenario(path).plant
     return PlantTruth(plant_true_parameters(plant), list(plant["friction"]), f"scenario {path}")

@@ -16,7 +16,7 @@ import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from adaptive_force_control.parameters import flatten
+from adaptive_force_control.configuration.parameters import flatten
 
 PARAMETERS_RECORD = "ros2_parameters"
 

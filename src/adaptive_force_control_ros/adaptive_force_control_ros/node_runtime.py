@@ -20,7 +20,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.configuration.parameters import ConfigError
 
 #: wall seconds the other nodes of a process go on after one of them asked to exit
 DRAIN_SECONDS = 0.3

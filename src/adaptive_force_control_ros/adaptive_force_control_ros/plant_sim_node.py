@@ -50,11 +50,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from adaptive_force_control.analysis.metrics import spread
-from adaptive_force_control.control.input_validation import RejectedInputError, check_command
-from adaptive_force_control.control.task_space import SingularJacobianError
-from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.plants.rigid_plant import PlantFaultError, PlantMeasurement
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.scenario import (
     PLANT_NODE,
     PLANT_SCHEMA,
     SHARED_SCHEMA,
@@ -63,6 +59,10 @@ from adaptive_force_control.scenario import (
     build_sensing,
     build_surface,
 )
+from adaptive_force_control.control.input_validation import RejectedInputError, check_command
+from adaptive_force_control.control.task_space import SingularJacobianError
+from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.plants.rigid_plant import PlantFaultError, PlantMeasurement
 from adaptive_force_control.sensing.sensor_chain import SensorChain
 from adaptive_force_control.sensing.sensor_frames import sensor_reading
 from adaptive_force_control.sensing.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule, rate_period_ns

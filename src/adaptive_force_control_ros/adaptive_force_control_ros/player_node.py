@@ -40,7 +40,7 @@ from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMessage
 from std_srvs.srv import SetBool, Trigger
 
-from adaptive_force_control.parameters import ConfigError
+from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control_ros.bag_reading import Bag, BagError, BagMessage, open_bag
 from adaptive_force_control_ros.interface import CLOCK_TOPIC, clock_message
 from adaptive_force_control_ros.node_runtime import StoppableNode, run_node

@@ -43,7 +43,7 @@ from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-from adaptive_force_control.parameters import ConfigError, Spec, validate_section
+from adaptive_force_control.configuration.parameters import ConfigError, Spec, validate_section
 from adaptive_force_control_ros.bag_parameters import PARAMETERS_RECORD, parameters_metadata
 from adaptive_force_control_ros.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
 from adaptive_force_control_ros.message_definitions import MessageDefinitionNotFound, full_message_definition

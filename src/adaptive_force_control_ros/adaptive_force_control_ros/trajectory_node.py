@@ -20,13 +20,18 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from adaptive_force_control.configuration.scenario import (
+    SHARED_SCHEMA,
+    TRAJECTORY_NODE,
+    build_trajectory,
+    trajectory_schema,
+)
 from adaptive_force_control.control.input_validation import (
     InputLimits,
     RejectedInputError,
     check_stamp,
     latest_known_ns,
 )
-from adaptive_force_control.scenario import SHARED_SCHEMA, TRAJECTORY_NODE, build_trajectory, trajectory_schema
 from adaptive_force_control.trajectories.reference_trajectory import SampledTrajectory, sample_on_grid
 from adaptive_force_control.trajectories.trajectory import Reference
 

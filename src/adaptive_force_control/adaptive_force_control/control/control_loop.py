@@ -19,6 +19,19 @@ from typing import Any
 
 import numpy as np
 
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import (
+    CONTROLLER_NODE,
+    CONTROLLER_SCHEMA,
+    RUNTIME_PARAMETERS,
+    SHARED_SCHEMA,
+    apply_supervised_settings,
+    build_input_limits,
+    build_model,
+    build_supervised_controller,
+    build_surface,
+    validate_node,
+)
 from adaptive_force_control.control.controller import ControllerSignals, ControlOutput, Measurement
 from adaptive_force_control.control.input_pairing import InputPairing
 from adaptive_force_control.control.input_validation import (
@@ -32,19 +45,6 @@ from adaptive_force_control.control.input_validation import (
     wrench_force,
 )
 from adaptive_force_control.control.supervised_control import SupervisedStep
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import (
-    CONTROLLER_NODE,
-    CONTROLLER_SCHEMA,
-    RUNTIME_PARAMETERS,
-    SHARED_SCHEMA,
-    apply_supervised_settings,
-    build_input_limits,
-    build_model,
-    build_supervised_controller,
-    build_surface,
-    validate_node,
-)
 from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, contact_force_in_task_space
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
 from adaptive_force_control.trajectories.trajectory import Reference

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from adaptive_force_control.parameters import SHARED_SECTION, ConfigError, read_yaml_document
-from adaptive_force_control.scenario import (
+from adaptive_force_control.configuration.parameters import SHARED_SECTION, ConfigError, read_yaml_document
+from adaptive_force_control.configuration.scenario import (
     CONTROLLER_NODE,
     EXPERIMENT_SECTION,
     PLANT_NODE,

@@ -9,8 +9,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-from adaptive_force_control.parameters import ConfigError
-from adaptive_force_control.scenario import Scenario, load_scenario, override_scenario
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.scenario import Scenario, load_scenario, override_scenario
 from adaptive_force_control.sweeps.cells import build_batch, run_batch
 from adaptive_force_control.sweeps.definition import CellSpec, SweepDefinition
 from adaptive_force_control.sweeps.engines import Batch, Engine

@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
+from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.models.payload import Payload
 from adaptive_force_control.models.robot_description import read_robot_description
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ScaraRobot
-from adaptive_force_control.parameters import ConfigError
 from adaptive_force_control.surfaces.cylinder import Cylinder
 from adaptive_force_control.surfaces.plane import Plane
 from adaptive_force_control.surfaces.sphere import Sphere

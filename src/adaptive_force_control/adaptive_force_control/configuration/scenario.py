@@ -18,6 +18,26 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from adaptive_force_control.configuration.parameters import (
+    SHARED_SECTION,
+    ConfigError,
+    Spec,
+    read_parameter_file,
+    validate_section,
+)
+from adaptive_force_control.configuration.robot_builders import (
+    PARAMETER_SOURCES,
+    PLANT_ENGINES,
+    ROBOT_MODELS,
+    SURFACE_TYPES,
+    build_model,
+    build_surface,
+    initial_estimates,
+    locked_joints,
+    payload,
+    robot_description,
+    true_parameters,
+)
 from adaptive_force_control.control.controller import (
     AdaptiveForceMotionController,
     ControllerGains,
@@ -31,22 +51,8 @@ from adaptive_force_control.control.input_validation import InputLimits
 from adaptive_force_control.control.safety import SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction
 from adaptive_force_control.control.supervised_control import SupervisedController
 from adaptive_force_control.control.task_space import task_inertia, task_kinematics
-from adaptive_force_control.model_builders import (
-    PARAMETER_SOURCES,
-    PLANT_ENGINES,
-    ROBOT_MODELS,
-    SURFACE_TYPES,
-    build_model,
-    build_surface,
-    initial_estimates,
-    locked_joints,
-    payload,
-    robot_description,
-    true_parameters,
-)
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ELBOW_BRANCHES
-from adaptive_force_control.parameters import SHARED_SECTION, ConfigError, Spec, read_parameter_file, validate_section
 from adaptive_force_control.plants.mujoco_settings import (
     DEFAULT_MAX_LOST_CONTACT_STEPS,
     DEFAULT_PROBE_RADIUS,
