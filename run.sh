@@ -29,6 +29,6 @@ case "${1:-}" in
 esac
 if $in_process; then
   PYTHONPATH="$PWD/src/adaptive_force_control${PYTHONPATH:+:$PYTHONPATH}" \
-    exec "$VENV/bin/python" -m adaptive_force_control.cli "$@"
+    exec "$VENV/bin/python" -m adaptive_force_control.runners.cli "$@"
 fi
 exec scripts/run_stack.sh "$@"

@@ -26,7 +26,7 @@ from adaptive_force_control.configuration.scenario import (
     override_scenario,
 )
 from adaptive_force_control.control.controller import Measurement
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 
 def percentiles(samples_ns: list[int]) -> str:

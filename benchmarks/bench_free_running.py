@@ -28,7 +28,7 @@ sys.path[:0] = [str(ROOT / "src" / "adaptive_force_control"), str(ROOT / "src" /
 
 from adaptive_force_control.analysis.metrics import compute_metrics  # noqa: E402
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario  # noqa: E402
-from adaptive_force_control.experiment import run  # noqa: E402
+from adaptive_force_control.runners.experiment import run  # noqa: E402
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 

@@ -17,7 +17,7 @@ from bench_core import percentiles, step_timings
 
 from adaptive_force_control.analysis.robot_errors import tracking_errors
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 ENGINES = ("rigid", "mujoco")
 

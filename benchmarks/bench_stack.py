@@ -43,7 +43,7 @@ def in_process_wall(duration: float) -> float:
     """Wall seconds of the baseline scenario in one process (./run.sh --in-process), no ROS."""
     code = (
         "import sys, time\n"
-        "from adaptive_force_control.experiment import run\n"
+        "from adaptive_force_control.runners.experiment import run\n"
         "from adaptive_force_control.configuration.scenario import load_scenario, override_scenario\n"
         "scenario = override_scenario(load_scenario(sys.argv[1]), {'experiment': {'duration': float(sys.argv[2])}})\n"
         "start = time.perf_counter(); run(scenario); print(time.perf_counter() - start)\n"

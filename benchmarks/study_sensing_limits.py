@@ -27,7 +27,7 @@ from pathlib import Path
 
 from adaptive_force_control.analysis.metrics import compute_metrics, error_metrics
 from adaptive_force_control.configuration.scenario import Scenario, load_scenario, override_scenario
-from adaptive_force_control.experiment import RunResult, run
+from adaptive_force_control.runners.experiment import RunResult, run
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import RunResult, run
+from adaptive_force_control.runners.experiment import RunResult, run
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIRECTORY = ROOT / "config" / "scenarios"

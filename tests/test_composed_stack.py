@@ -16,7 +16,7 @@ from rosbags.highlevel import AnyReader
 from stack_comparison import BASELINE, LOOP_TOPICS, assert_run_matches_in_process, assert_series_match
 
 from adaptive_force_control.configuration.scenario import load_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 COMPOSED = "adaptive_force_control_ros.composed"
 

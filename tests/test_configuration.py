@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from adaptive_force_control.cli import main
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
+from adaptive_force_control.runners.cli import main
 
 SCENARIOS = Path("config/scenarios")
 
@@ -122,7 +122,10 @@ def test_cli_refuses_bad_configuration_before_writing_anything(tmp_path, capsys)
 
 def test_cli_help_lists_the_modes():
     result = subprocess.run(
-        [sys.executable, "-m", "adaptive_force_control.cli", "--help"], capture_output=True, text=True, check=True
+        [sys.executable, "-m", "adaptive_force_control.runners.cli", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     for option in ("--paper", "--scenario", "--out", "--duration", "--in-process", "--sensitivity"):
         assert option in result.stdout

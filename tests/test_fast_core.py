@@ -36,9 +36,9 @@ from adaptive_force_control.configuration.scenario import (
     override_scenario,
 )
 from adaptive_force_control.control.controller import Measurement
-from adaptive_force_control.experiment import run
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ScaraRobot
+from adaptive_force_control.runners.experiment import run
 from adaptive_force_control.surfaces.surface import ConstraintSurface, Semicircle
 
 #: gf_1 is the paper's unstable example: its force oscillation grows about 20-fold every 50 ms

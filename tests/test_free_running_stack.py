@@ -23,7 +23,7 @@ from std_msgs.msg import Float64MultiArray
 
 from adaptive_force_control.analysis.metrics import compute_metrics
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 

@@ -31,7 +31,7 @@ from adaptive_force_control.control.controller import (
     Measurement,
     project_onto_bounds,
 )
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 BASELINE = "config/scenarios/baseline.yaml"
 TRUE_BETA = np.array([0.363, 0.353, 3.694])

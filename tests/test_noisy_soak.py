@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 BASELINE = Path(__file__).resolve().parent.parent / "config" / "scenarios" / "baseline.yaml"
 DURATION = 600.0 if os.environ.get("AFC_SOAK") == "1" else 60.0

@@ -12,7 +12,7 @@ import pytest
 from adaptive_force_control.analysis.claims import PAPER_SCENARIOS, evaluate_claims, run_data
 from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.control import controller as controller_module
-from adaptive_force_control.experiment import run, run_many
+from adaptive_force_control.runners.experiment import run, run_many
 
 TRUE_BETA = np.array([0.363, 0.353, 3.694])
 

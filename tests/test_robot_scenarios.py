@@ -9,7 +9,7 @@ import pytest
 
 from adaptive_force_control.analysis.robot_errors import tracking_errors
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 

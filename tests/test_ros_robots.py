@@ -12,7 +12,7 @@ from ros_processes import ROOT, run_sh
 
 from adaptive_force_control.analysis.results_io import read_series_csv
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 SCENARIOS = ROOT / "config" / "scenarios"
 #: (scenario, engine, simulated seconds); the SCARA's twin runs on the rigid plant (MuJoCo: a plane only)

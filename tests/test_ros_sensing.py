@@ -23,7 +23,7 @@ from adaptive_force_control.configuration.scenario import (
     override_scenario,
 )
 from adaptive_force_control.control.task_space import task_kinematics
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 from adaptive_force_control.sensing.sensor_frames import sensor_reading
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"

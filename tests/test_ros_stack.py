@@ -20,7 +20,7 @@ from rosbags.highlevel import AnyReader
 from stack_comparison import BASELINE, LOOP_TOPICS, SAMPLES, assert_run_matches_in_process
 
 from adaptive_force_control.configuration.scenario import load_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from adaptive_force_control.analysis.results_io import read_series_csv, write_series_csv
-from adaptive_force_control.cli import main
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.cli import main
+from adaptive_force_control.runners.experiment import run
 
 METRIC_KEYS = {
     "rms_e_p",

@@ -14,7 +14,7 @@ from adaptive_force_control.configuration.scenario import (
     load_scenario,
     override_scenario,
 )
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 from adaptive_force_control.sensing.sensor_chain import SensingSettings, SensorChain, SensorChannel
 from adaptive_force_control.sensing.sensor_frames import sensor_reading
 

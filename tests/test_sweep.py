@@ -15,7 +15,7 @@ import pytest
 from adaptive_force_control.analysis.metrics import compute_metrics
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 from adaptive_force_control.sweeps import cells
 from adaptive_force_control.sweeps.definition import load_sweep
 from adaptive_force_control.sweeps.engines import ClusterUnavailableError, open_engine
@@ -143,7 +143,7 @@ def test_the_command_line_writes_the_table_the_json_the_map_and_shows_progress(t
     path = sweep_file(tmp_path, GAINS_GRID.replace("duration: 0.3", "duration: 0.2"), "gains.yaml")
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src" / "adaptive_force_control")}
-    command = [sys.executable, "-m", "adaptive_force_control.cli", "--sweep", str(path), "--out", str(out)]
+    command = [sys.executable, "-m", "adaptive_force_control.runners.cli", "--sweep", str(path), "--out", str(out)]
     done = subprocess.run([*command, "--workers", "2"], env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "gains: running [" in done.stderr and "4/4 cells 100%" in done.stderr
@@ -165,7 +165,7 @@ def test_ctrl_c_stops_the_workers_and_writes_the_cells_done(tmp_path):
     )
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src" / "adaptive_force_control")}
-    command = [sys.executable, "-m", "adaptive_force_control.cli", "--sweep", str(path), "--out", str(out)]
+    command = [sys.executable, "-m", "adaptive_force_control.runners.cli", "--sweep", str(path), "--out", str(out)]
     process = subprocess.Popen(
         [*command, "--workers", "2", "--no-figures"],
         env=env,

@@ -20,7 +20,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            f"experiment = {PACKAGE}.cli:main",
+            f"experiment = {PACKAGE}.runners.cli:main",
         ],
     },
 )

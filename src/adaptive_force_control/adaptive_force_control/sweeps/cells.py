@@ -14,7 +14,7 @@ from typing import Any
 from adaptive_force_control.analysis.metrics import compute_metrics
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.scenario import Scenario, override_scenario
-from adaptive_force_control.experiment import run
+from adaptive_force_control.runners.experiment import run
 from adaptive_force_control.sweeps.definition import CellSpec, scenario_changes
 from adaptive_force_control.sweeps.rows import DIVERGED, FAILED, STABLE, SweepRow
 

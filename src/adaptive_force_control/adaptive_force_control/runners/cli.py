@@ -17,7 +17,7 @@ from adaptive_force_control.analysis.results_io import write_json, write_series_
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.robot_builders import PLANT_ENGINES, build_model, true_parameters
 from adaptive_force_control.configuration.scenario import Scenario, load_scenario, override_scenario
-from adaptive_force_control.experiment import RunResult, run, run_many, stderr_progress
+from adaptive_force_control.runners.experiment import RunResult, run, run_many, stderr_progress
 
 #: the choices Section 4 leaves open, each as a change to the default scenario
 SENSITIVITY_VARIANTS: dict[str, dict[str, dict[str, Any]]] = {
