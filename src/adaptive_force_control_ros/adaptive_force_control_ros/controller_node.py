@@ -35,12 +35,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
-from adaptive_force_control.analysis.metrics import spread
 from adaptive_force_control.configuration.scenario import CONTROLLER_NODE
 from adaptive_force_control.control.control_loop import SCHEMA, WATCHED_INPUTS, ControlLoop, InputTopics
 from adaptive_force_control.control.controller import EstimatorState
 from adaptive_force_control.control.input_pairing import Health, Level
 from adaptive_force_control.control.input_validation import RejectedInputError
+from adaptive_force_control.series_statistics import spread
 
 from . import interface
 from .node_runtime import StoppableNode, clock_ns, run_node

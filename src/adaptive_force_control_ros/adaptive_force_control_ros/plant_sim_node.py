@@ -49,7 +49,6 @@ from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from adaptive_force_control.analysis.metrics import spread
 from adaptive_force_control.configuration.scenario import (
     PLANT_NODE,
     PLANT_SCHEMA,
@@ -66,6 +65,7 @@ from adaptive_force_control.plants.rigid_plant import PlantFaultError, PlantMeas
 from adaptive_force_control.sensing.sensor_chain import SensorChain
 from adaptive_force_control.sensing.sensor_frames import sensor_reading
 from adaptive_force_control.sensing.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule, rate_period_ns
+from adaptive_force_control.series_statistics import spread
 
 from . import interface
 from .node_runtime import StoppableNode, run_node

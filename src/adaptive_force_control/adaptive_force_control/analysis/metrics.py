@@ -18,17 +18,6 @@ def _max(values: np.ndarray) -> float | None:
     return float(np.max(np.abs(values))) if values.size else None
 
 
-def spread(values: np.ndarray) -> dict[str, float | None]:
-    """Median, 99th percentile and maximum of a series of figures (None each when it is empty)."""
-    if values.size == 0:
-        return {"median": None, "p99": None, "max": None}
-    return {
-        "median": float(np.median(values)),
-        "p99": float(np.percentile(values, 99)),
-        "max": float(np.max(values)),
-    }
-
-
 def error_metrics(time: np.ndarray, motion_error: np.ndarray, force_error: np.ndarray) -> dict[str, float | None]:
     """rms/max of |e_p| and |e_f| over the run and over t >= 2 s (force: without the sample at t = 0,
     whose error is only the initial condition)."""

@@ -21,7 +21,7 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from adaptive_force_control.analysis.metrics import spread
+from adaptive_force_control.series_statistics import spread
 from adaptive_force_control.trajectories.reference_trajectory import NS, ReferenceBuffer, SampledTrajectory
 from adaptive_force_control.trajectories.trajectory import Reference
 
