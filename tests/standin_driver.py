@@ -25,7 +25,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from adaptive_force_control.configuration.scenario import build_model, build_plant, build_surface, load_scenario
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario
 
 QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

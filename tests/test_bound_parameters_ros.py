@@ -13,7 +13,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from adaptive_force_control.configuration.scenario import CONTROLLER_NODE, CONTROLLER_SCHEMA, SHARED_SCHEMA
+from adaptive_force_control.configuration.controller_schema import CONTROLLER_SCHEMA
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
+from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 
 BOUNDS = ("parameter_lower_bound", "parameter_upper_bound", "friction_lower_bound", "friction_upper_bound")
 

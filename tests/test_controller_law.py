@@ -6,15 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from adaptive_force_control.configuration.scenario import (
-    build_controller,
-    build_model,
-    build_plant,
-    build_surface,
-    build_trajectory,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.configuration.controller_builders import build_controller
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control.controller import Measurement, q_matrix
 from adaptive_force_control.control.task_space import (
     augmented_inertia,

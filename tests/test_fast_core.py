@@ -26,15 +26,11 @@ from reference_runs import (
 
 from adaptive_force_control import small_linalg
 from adaptive_force_control.analysis.metrics import compute_metrics
-from adaptive_force_control.configuration.scenario import (
-    build_controller,
-    build_model,
-    build_plant,
-    build_surface,
-    build_trajectory,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.configuration.controller_builders import build_controller
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control.controller import Measurement
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ScaraRobot

@@ -9,16 +9,12 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
+from adaptive_force_control.configuration.controller_builders import build_controller
 from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control.configuration.scenario import (
-    build_controller,
-    build_model,
-    build_plant,
-    build_surface,
-    build_trajectory,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control.controller import Measurement
 from adaptive_force_control.control.force_filter import FirstOrderLowPass
 

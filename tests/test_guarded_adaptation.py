@@ -12,17 +12,13 @@ from itertools import pairwise
 import numpy as np
 import pytest
 
-from adaptive_force_control import scenario as scenario_module
+from adaptive_force_control.configuration import controller_builders
+from adaptive_force_control.configuration.controller_builders import build_controller
 from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control.configuration.scenario import (
-    build_controller,
-    build_model,
-    build_plant,
-    build_surface,
-    build_trajectory,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control import controller as controller_module
 from adaptive_force_control.control.controller import (
     ESTIMATOR_LAW,
@@ -103,7 +99,7 @@ def test_inactive_bounds_are_the_gradient_law_bit_for_bit(monkeypatch):
     default = run(scenario)
     assert len(projections) == 2 * steps  # infinite bounds never entered it
 
-    monkeypatch.setattr(scenario_module, "AdaptiveForceMotionController", UnboundedController)
+    monkeypatch.setattr(controller_builders, "AdaptiveForceMotionController", UnboundedController)
     unbounded = run(scenario)
     assert bounded.termination == default.termination == unbounded.termination == "completed"
     for name, values in bounded.series.items():

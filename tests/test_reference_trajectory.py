@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from ros_processes import ROOT
 
-from adaptive_force_control.configuration.scenario import build_trajectory, load_scenario
+from adaptive_force_control.configuration.scenario import load_scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.trajectories.reference_trajectory import (
     NS,
     ReferenceBuffer,

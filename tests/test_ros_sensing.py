@@ -15,13 +15,9 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from adaptive_force_control.analysis.results_io import read_series_csv
-from adaptive_force_control.configuration.scenario import (
-    build_model,
-    build_plant,
-    build_surface,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.control.task_space import task_kinematics
 from adaptive_force_control.runners.experiment import run
 from adaptive_force_control.sensing.sensor_frames import sensor_reading

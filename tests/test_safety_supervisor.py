@@ -12,20 +12,16 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from adaptive_force_control import experiment
-from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control.configuration.scenario import (
-    CONTROLLER_SCHEMA,
-    RUNTIME_PARAMETERS,
+from adaptive_force_control.configuration.controller_builders import (
     apply_runtime_settings,
     build_controller,
     build_input_limits,
-    build_model,
     build_safety_limits,
-    build_surface,
-    load_scenario,
-    override_scenario,
 )
+from adaptive_force_control.configuration.controller_schema import CONTROLLER_SCHEMA, RUNTIME_PARAMETERS
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.control.safety import (
     ContactState,
     SafeTorque,
@@ -34,6 +30,7 @@ from adaptive_force_control.control.safety import (
     TorqueLimitAction,
 )
 from adaptive_force_control.control.supervised_control import SupervisedController
+from adaptive_force_control.runners import experiment
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "config" / "scenarios"
 INTERVAL = 1.0 / 64  # with rate 64 N m/s one sample may change the torque by exactly 1 N m

@@ -7,13 +7,9 @@ import pytest
 from ros_processes import ROOT
 
 from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control.configuration.scenario import (
-    build_model,
-    build_plant,
-    build_surface,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.runners.experiment import run
 from adaptive_force_control.sensing.sensor_chain import SensingSettings, SensorChain, SensorChannel
 from adaptive_force_control.sensing.sensor_frames import sensor_reading

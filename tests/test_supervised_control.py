@@ -11,15 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptive_force_control.configuration.scenario import (
-    build_model,
-    build_plant,
-    build_supervised_controller,
-    build_surface,
-    build_trajectory,
-    load_scenario,
-    override_scenario,
-)
+from adaptive_force_control.configuration.controller_builders import build_supervised_controller
+from adaptive_force_control.configuration.plant_builders import build_plant
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control.controller import Measurement
 from adaptive_force_control.control.supervised_control import ResumeBlend, smoothstep
 from adaptive_force_control.trajectories.trajectory import Reference

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from adaptive_force_control.analysis.metrics import compute_metrics, estimate_errors
-from adaptive_force_control.configuration.scenario import build_trajectory, load_scenario
+from adaptive_force_control.configuration.scenario import load_scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.trajectories.trajectory import Harmonics
 
 

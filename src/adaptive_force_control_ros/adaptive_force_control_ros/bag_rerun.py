@@ -32,8 +32,9 @@ import yaml
 from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
 from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control.configuration.scenario import CONTROLLER_NODE, load_scenario
+from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.control.control_loop import SCHEMA, ControlLoop, InputTopics
 
 from .bag_parameters import node_parameters

@@ -24,7 +24,7 @@ from collections.abc import Callable
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from adaptive_force_control.configuration.scenario import CONTROLLER_NODE, PLANT_NODE, TRAJECTORY_NODE
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, PLANT_NODE, TRAJECTORY_NODE
 
 from .controller_node import ControllerNode
 from .node_runtime import run_nodes

@@ -35,7 +35,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
-from adaptive_force_control.configuration.scenario import CONTROLLER_NODE
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
 from adaptive_force_control.control.control_loop import SCHEMA, WATCHED_INPUTS, ControlLoop, InputTopics
 from adaptive_force_control.control.controller import EstimatorState
 from adaptive_force_control.control.input_pairing import Health, Level

@@ -49,15 +49,11 @@ from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from adaptive_force_control.configuration.scenario import (
-    PLANT_NODE,
-    PLANT_SCHEMA,
-    SHARED_SCHEMA,
-    build_model,
-    build_plant,
-    build_sensing,
-    build_surface,
-)
+from adaptive_force_control.configuration.nodes import PLANT_NODE
+from adaptive_force_control.configuration.plant_builders import build_plant, build_sensing
+from adaptive_force_control.configuration.plant_schema import PLANT_SCHEMA
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 from adaptive_force_control.control.input_validation import RejectedInputError, check_command
 from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.models.robot_model import RobotModel

@@ -8,8 +8,8 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 
+from adaptive_force_control.configuration.nodes import validate_node
 from adaptive_force_control.configuration.parameters import ConfigError, Spec
-from adaptive_force_control.configuration.scenario import validate_node
 
 _TYPES = {
     "float": ParameterType.PARAMETER_DOUBLE,

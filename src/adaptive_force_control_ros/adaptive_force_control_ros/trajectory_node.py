@@ -20,12 +20,10 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from adaptive_force_control.configuration.scenario import (
-    SHARED_SCHEMA,
-    TRAJECTORY_NODE,
-    build_trajectory,
-    trajectory_schema,
-)
+from adaptive_force_control.configuration.nodes import TRAJECTORY_NODE
+from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
+from adaptive_force_control.configuration.trajectory_schema import trajectory_schema
 from adaptive_force_control.control.input_validation import (
     InputLimits,
     RejectedInputError,

@@ -19,19 +19,16 @@ from typing import Any
 
 import numpy as np
 
-from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control.configuration.scenario import (
-    CONTROLLER_NODE,
-    CONTROLLER_SCHEMA,
-    RUNTIME_PARAMETERS,
-    SHARED_SCHEMA,
+from adaptive_force_control.configuration.controller_builders import (
     apply_supervised_settings,
     build_input_limits,
-    build_model,
     build_supervised_controller,
-    build_surface,
-    validate_node,
 )
+from adaptive_force_control.configuration.controller_schema import CONTROLLER_SCHEMA, RUNTIME_PARAMETERS
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, validate_node
+from adaptive_force_control.configuration.parameters import ConfigError
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 from adaptive_force_control.control.controller import ControllerSignals, ControlOutput, Measurement
 from adaptive_force_control.control.input_pairing import InputPairing
 from adaptive_force_control.control.input_validation import (

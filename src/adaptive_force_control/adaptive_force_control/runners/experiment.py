@@ -21,15 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from adaptive_force_control.configuration.scenario import (
-    Scenario,
-    build_model,
-    build_plant,
-    build_sensing,
-    build_supervised_controller,
-    build_surface,
-    build_trajectory,
-)
+from adaptive_force_control.configuration.controller_builders import build_supervised_controller
+from adaptive_force_control.configuration.plant_builders import build_plant, build_sensing
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.scenario import Scenario
+from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.plants.rigid_plant import PlantFaultError
 from adaptive_force_control.sensing.lockstep_sensing import LockstepSensing

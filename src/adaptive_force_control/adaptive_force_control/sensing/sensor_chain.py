@@ -183,19 +183,3 @@ class SensorChain:
             f"tared under a true load of {load:.6g} N (sensor frame {components} N): that load now reads "
             "as zero, so later readings are off by it (the bias is removed only if the tool is unloaded)"
         )
-
-
-def settings_from_parameters(params: dict[str, Any]) -> SensingSettings:
-    """The ``sensing.`` parameters of a validated plant section."""
-    return SensingSettings(
-        seed=params["sensing.seed"],
-        position_noise=params["sensing.position_noise"],
-        velocity_noise=params["sensing.velocity_noise"],
-        force_noise=params["sensing.force_noise"],
-        position_bias=tuple(params["sensing.position_bias"]),
-        force_bias=tuple(params["sensing.force_bias"]),
-        delay=params["sensing.delay"],
-        joint_state_drop=params["sensing.joint_state_drop"],
-        wrench_drop=params["sensing.wrench_drop"],
-        tare_at_start=params["sensing.tare_at_start"],
-    )

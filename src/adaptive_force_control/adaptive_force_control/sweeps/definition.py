@@ -14,14 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, PLANT_NODE, TRAJECTORY_NODE
 from adaptive_force_control.configuration.parameters import SHARED_SECTION, ConfigError, read_yaml_document
-from adaptive_force_control.configuration.scenario import (
-    CONTROLLER_NODE,
-    EXPERIMENT_SECTION,
-    PLANT_NODE,
-    TRAJECTORY_NODE,
-    Scenario,
-)
+from adaptive_force_control.configuration.scenario import EXPERIMENT_SECTION, Scenario
 from adaptive_force_control.sweeps.rows import METRICS
 
 #: the node named in a sweep key -> the Scenario sections (override_scenario's names) it changes
