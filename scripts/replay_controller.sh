@@ -69,7 +69,9 @@ export PYTHONPATH="$PWD/src/adaptive_force_control:$PWD/src/adaptive_force_contr
 "$PY" - "$bag" "$out/controller.yaml" "$scenario" "${sets[@]}" <<'PYCODE' || exit 2
 import sys
 from pathlib import Path
-from adaptive_force_control.control.control_loop import ControlLoop
+from adaptive_force_control.configuration.controller_builders import build_control_loop
+from adaptive_force_control.configuration.controller_schema import CONTROLLER_NODE_SCHEMA
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, validate_node
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control_ros.bag_parameters import parameter_file_text
 from adaptive_force_control_ros.bag_rerun import controller_parameters, parse_settings
@@ -78,7 +80,7 @@ try:
     parameters, source = controller_parameters(Path(bag), "/adaptive_controller", Path(scenario) if scenario else None)
     changes = parse_settings(sets)
     parameters.update(changes)
-    ControlLoop(parameters)
+    build_control_loop(validate_node(CONTROLLER_NODE, parameters, CONTROLLER_NODE_SCHEMA))
 except ConfigError as error:
     sys.exit(f"error: {error}")
 Path(target).write_text(parameter_file_text("/adaptive_controller", parameters))

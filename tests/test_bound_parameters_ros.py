@@ -13,9 +13,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from adaptive_force_control.configuration.controller_schema import CONTROLLER_SCHEMA
+from adaptive_force_control.configuration.controller_schema import CONTROLLER_NODE_SCHEMA
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
-from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 
 BOUNDS = ("parameter_lower_bound", "parameter_upper_bound", "friction_lower_bound", "friction_upper_bound")
 
@@ -29,7 +28,7 @@ def declared(params_file=None) -> tuple[dict, dict]:
     )
     node = Node(CONTROLLER_NODE, context=context)
     try:
-        params = declare_and_validate(node, CONTROLLER_NODE, {**SHARED_SCHEMA, **CONTROLLER_SCHEMA})
+        params = declare_and_validate(node, CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA)
         return params, {name: node.get_parameter(name).type_ for name in BOUNDS}
     finally:
         node.destroy_node()
@@ -40,7 +39,7 @@ def test_infinite_defaults_declare_as_double_arrays():
     params, types = declared()
     assert set(types.values()) == {Parameter.Type.DOUBLE_ARRAY}
     for name in BOUNDS:
-        assert params[name] == CONTROLLER_SCHEMA[name].default
+        assert params[name] == CONTROLLER_NODE_SCHEMA[name].default
     assert params["parameter_lower_bound"] == [-math.inf] * 3 and params["friction_upper_bound"] == [math.inf]
 
 

@@ -32,10 +32,13 @@ import yaml
 from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
-from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
+from adaptive_force_control.configuration.controller_builders import build_control_loop
+from adaptive_force_control.configuration.controller_schema import CONTROLLER_NODE_SCHEMA
+from adaptive_force_control.configuration.controller_updates import apply_parameter_changes
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, validate_node
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.scenario import load_scenario
-from adaptive_force_control.control.control_loop import SCHEMA, ControlLoop, InputTopics
+from adaptive_force_control.control.control_loop import ControlLoop, InputTopics
 
 from .bag_parameters import node_parameters
 from .command_comparison import Samples, commanded_samples, compare
@@ -96,7 +99,9 @@ def controller_parameters(bag: Path, controller: str, scenario: Path | None) -> 
             f"{bag}: no recorded parameters of /{controller.lstrip('/')} (a bag recorded before self-describing "
             "bags, or the recorder could not ask the node); give --scenario FILE"
         )
-    return {name: value for name, value in recorded.items() if name in SCHEMA}, f"the bag ({controller})"
+    return {
+        name: value for name, value in recorded.items() if name in CONTROLLER_NODE_SCHEMA
+    }, f"the bag ({controller})"
 
 
 def parse_settings(settings: list[str]) -> dict[str, Any]:
@@ -106,7 +111,7 @@ def parse_settings(settings: list[str]) -> dict[str, Any]:
         name, separator, text = setting.partition("=")
         if not separator or not name:
             raise ConfigError(f"--set {setting!r}: expected name=value, e.g. force_gain=[0.04]")
-        if name not in SCHEMA:
+        if name not in CONTROLLER_NODE_SCHEMA:
             raise ConfigError(f"--set {name}: not a parameter of the controller (see docs/configuration.md)")
         try:
             changes[name] = yaml.safe_load(text)
@@ -119,7 +124,8 @@ def rerun(
     bag: Path, parameters: dict[str, Any], fixed: set[str], controller: str = "/adaptive_controller"
 ) -> RerunResult:
     """Feed the bag's inputs to a fresh ControlLoop; collect what it commands at each computed sample."""
-    loop = ControlLoop(parameters, TOPICS)
+    params = validate_node(CONTROLLER_NODE, parameters, CONTROLLER_NODE_SCHEMA)
+    loop = build_control_loop(params, TOPICS)
     result = RerunResult()
     node = "/" + controller.lstrip("/")
     next_watch = None
@@ -129,7 +135,7 @@ def rerun(
         topic, msg, now = message.channel.topic, message.ros_msg, message.log_time_ns
         if topic == PARAMETER_EVENTS_TOPIC:
             if msg.node == node:
-                apply_recorded_change(loop, msg, now, fixed, result)
+                params = apply_recorded_change(loop, params, msg, now, fixed, result)
             continue
         if next_watch is not None and now >= next_watch:
             if loop.watch(now) is not None:
@@ -168,20 +174,24 @@ def accept(loop: ControlLoop, topic: str, msg: Any, now: int) -> None:
         loop.accept_reference(partial(reference_from_message, msg, loop.constraints, loop.motions), now)
 
 
-def apply_recorded_change(loop: ControlLoop, event: Any, now: int, fixed: set[str], result: RerunResult) -> None:
-    """A recorded run-time change of the controller's parameters, applied as the node applied it."""
+def apply_recorded_change(
+    loop: ControlLoop, params: dict[str, Any], event: Any, now: int, fixed: set[str], result: RerunResult
+) -> dict[str, Any]:
+    """A recorded run-time change of the controller's parameters, applied as the node applied it;
+    the parameters in force afterwards."""
     changes = {
         parameter.name: parameter_value(parameter.value)
         for parameter in event.changed_parameters
-        if parameter.name in SCHEMA and parameter.name not in fixed
+        if parameter.name in CONTROLLER_NODE_SCHEMA and parameter.name not in fixed
     }
     if not changes:
-        return
-    refusal = loop.update_parameters(changes)
+        return params
+    params, refusal = apply_parameter_changes(loop, params, changes)
     if refusal is None:
         result.applied_changes.append((now, changes))
     else:
         result.refused_changes.append((now, refusal))
+    return params
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:

@@ -35,8 +35,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
 
+from adaptive_force_control.configuration.controller_builders import build_control_loop
+from adaptive_force_control.configuration.controller_schema import CONTROLLER_NODE_SCHEMA
+from adaptive_force_control.configuration.controller_updates import apply_parameter_changes
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
-from adaptive_force_control.control.control_loop import SCHEMA, WATCHED_INPUTS, ControlLoop, InputTopics
+from adaptive_force_control.control.control_loop import WATCHED_INPUTS, InputTopics
 from adaptive_force_control.control.controller import EstimatorState
 from adaptive_force_control.control.input_pairing import Health, Level
 from adaptive_force_control.control.input_validation import RejectedInputError
@@ -58,11 +61,12 @@ TOPICS = InputTopics(interface.JOINT_STATES_TOPIC, interface.WRENCH_TOPIC, inter
 class ControllerNode(StoppableNode):
     def __init__(self) -> None:
         super().__init__(CONTROLLER_NODE)
-        self.loop = ControlLoop(declare_and_validate(self, CONTROLLER_NODE, SCHEMA), TOPICS)
+        self.params = declare_and_validate(self, CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA)
+        params = self.params
+        self.loop = build_control_loop(params, TOPICS)
         loop = self.loop
         self.controller = loop.controller
         self.supervisor = loop.supervisor
-        params = loop.params
         qos = interface.LOOP_QOS
         self.command_pub = self.create_publisher(interface.Float64MultiArray, interface.COMMAND_TOPIC, qos)
         self.estimates_pub = self.create_publisher(interface.JointState, interface.ESTIMATES_TOPIC, qos)
@@ -109,10 +113,6 @@ class ControllerNode(StoppableNode):
             f"wrench skew {params['wrench_skew'] * 1e3:g} ms; torque limits {params['limits.torque']} N m "
             f"({params['limits.torque_action']}); safe torque {params['safety.safe_torque']}"
         )
-
-    @property
-    def params(self) -> dict:
-        return self.loop.params
 
     # ------------------------------------------------------------------ inputs
     def now_ns(self) -> int:
@@ -239,9 +239,9 @@ class ControllerNode(StoppableNode):
         changes = {
             p.name: list(p.value) if isinstance(p.value, list | tuple | array) else p.value
             for p in parameters
-            if p.name in SCHEMA
+            if p.name in CONTROLLER_NODE_SCHEMA
         }
-        refusal = self.loop.update_parameters(changes)
+        self.params, refusal = apply_parameter_changes(self.loop, self.params, changes)
         if refusal is not None:
             self.get_logger().warning(f"parameter change refused: {refusal}")
             return SetParametersResult(successful=False, reason=refusal)

@@ -51,9 +51,8 @@ from std_srvs.srv import Trigger
 
 from adaptive_force_control.configuration.nodes import PLANT_NODE
 from adaptive_force_control.configuration.plant_builders import build_plant, build_sensing
-from adaptive_force_control.configuration.plant_schema import PLANT_SCHEMA
+from adaptive_force_control.configuration.plant_schema import PLANT_NODE_SCHEMA
 from adaptive_force_control.configuration.robot_builders import build_model, build_surface
-from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 from adaptive_force_control.control.input_validation import RejectedInputError, check_command
 from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.models.robot_model import RobotModel
@@ -139,7 +138,7 @@ def tare_wrench(
 class PlantSimNode(StoppableNode):
     def __init__(self) -> None:
         super().__init__(PLANT_NODE)
-        params = declare_and_validate(self, PLANT_NODE, {**SHARED_SCHEMA, **PLANT_SCHEMA})
+        params = declare_and_validate(self, PLANT_NODE, PLANT_NODE_SCHEMA)
         self.params = params
         self.driver: FreeRunningDriver | None = None
         if params["mode"] == "free_running":

@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from adaptive_force_control.configuration.robot_builders import initial_estimates
+from adaptive_force_control.configuration.robot_builders import build_model, build_surface, initial_estimates
+from adaptive_force_control.control.control_loop import WATCHED_INPUTS, ControlLoop, InputTopics, LoopSettings
 from adaptive_force_control.control.controller import (
     AdaptiveForceMotionController,
     ControllerGains,
@@ -127,3 +128,28 @@ def build_controller(
         friction_bounds=friction_bounds,
         force_filter=FirstOrderLowPass(params["force_filter_cutoff"]) if params["force_filter_cutoff"] > 0.0 else None,
     )
+
+
+def build_loop_settings(params: dict[str, Any]) -> LoopSettings:
+    """The control loop's names, frames, timing rule, input limits and watchdogs."""
+    return LoopSettings(
+        joints=tuple(params["joints"]),
+        constraints=tuple(params["task.constraint_coordinates"]),
+        motions=tuple(params["task.motion_coordinates"]),
+        sample_time=params["sample_time"],
+        task_frame=params["task.frame_id"],
+        sensor_frame=params["sensor.frame_id"],
+        sensor_mounting_angle=params["sensor.mounting_angle"],
+        wrench_skew=params["wrench_skew"],
+        max_sample_interval=params["max_sample_interval"],
+        input_limits=build_input_limits(params),
+        contact_force_limit=params["limits.contact_force"],
+        watchdog_ages={key: params[key] for _, key in WATCHED_INPUTS},
+    )
+
+
+def build_control_loop(params: dict[str, Any], topics: InputTopics | None = None) -> ControlLoop:
+    """The controller's loop of validated controller parameters: its own model, surface and supervised law."""
+    model, surface = build_model(params), build_surface(params)
+    supervised = build_supervised_controller(params, model, surface)
+    return ControlLoop(supervised, surface, build_loop_settings(params), topics or InputTopics())

@@ -10,6 +10,7 @@ from typing import Any
 from adaptive_force_control.configuration.checks import check_bounds, check_lengths
 from adaptive_force_control.configuration.parameters import ConfigError, Spec
 from adaptive_force_control.configuration.robot_builders import PARAMETER_SOURCES, initial_estimates
+from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 from adaptive_force_control.control.controller import FrictionCompensation, SignAtRest
 from adaptive_force_control.control.safety import SafeTorque, TorqueLimitAction
 from adaptive_force_control.models.robot_model import RobotModel
@@ -117,6 +118,9 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
         "float", 1.0, minimum=0.0, doc="ROS: refuse inputs stamped this far behind the node's clock (s); 0: off"
     ),
 }
+
+#: every parameter the controller node has: the shared ones and its own
+CONTROLLER_NODE_SCHEMA: dict[str, Spec] = {**SHARED_SCHEMA, **CONTROLLER_SCHEMA}
 
 #: controller parameters that take effect when set at run time (the others need a restart)
 RUNTIME_PARAMETERS = frozenset(

@@ -8,7 +8,7 @@ from typing import Any
 from adaptive_force_control.configuration.checks import check_lengths
 from adaptive_force_control.configuration.parameters import ConfigError, Spec
 from adaptive_force_control.configuration.robot_builders import PARAMETER_SOURCES, PLANT_ENGINES
-from adaptive_force_control.configuration.shared_schema import PAPER_MOTION
+from adaptive_force_control.configuration.shared_schema import PAPER_MOTION, SHARED_SCHEMA
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ELBOW_BRANCHES
 from adaptive_force_control.plants.mujoco_settings import (
@@ -133,6 +133,9 @@ PLANT_SCHEMA: dict[str, Spec] = {
         doc="realtime, free_running: on command loss apply zero torque (a driver's safety stop) or hold the last",
     ),
 }
+
+#: every parameter the plant simulator node has: the shared ones and its own
+PLANT_NODE_SCHEMA: dict[str, Spec] = {**SHARED_SCHEMA, **PLANT_SCHEMA}
 
 
 def check_plant(node: str, params: dict[str, Any], model: RobotModel, surface: ConstraintSurface) -> None:

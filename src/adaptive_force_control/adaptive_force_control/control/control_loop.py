@@ -19,19 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from adaptive_force_control.configuration.controller_builders import (
-    apply_supervised_settings,
-    build_input_limits,
-    build_supervised_controller,
-)
-from adaptive_force_control.configuration.controller_schema import CONTROLLER_SCHEMA, RUNTIME_PARAMETERS
-from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, validate_node
-from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control.configuration.robot_builders import build_model, build_surface
-from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 from adaptive_force_control.control.controller import ControllerSignals, ControlOutput, Measurement
 from adaptive_force_control.control.input_pairing import InputPairing
 from adaptive_force_control.control.input_validation import (
+    InputLimits,
     RejectedInputError,
     check_continuity,
     check_joint_values,
@@ -41,8 +32,9 @@ from adaptive_force_control.control.input_validation import (
     latest_known_ns,
     wrench_force,
 )
-from adaptive_force_control.control.supervised_control import SupervisedStep
+from adaptive_force_control.control.supervised_control import SupervisedController, SupervisedStep
 from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, contact_force_in_task_space
+from adaptive_force_control.surfaces.surface import ConstraintSurface
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
 from adaptive_force_control.trajectories.trajectory import Reference
 
@@ -52,7 +44,25 @@ WATCHED_INPUTS = (
     ("wrench", "watchdog.wrench_age"),
     ("reference", "watchdog.reference_age"),
 )
-SCHEMA = {**SHARED_SCHEMA, **CONTROLLER_SCHEMA}
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """What the loop needs besides the supervised law: names, frames, the timing rule, the inputs'
+    limits and the watchdogs' ages (s, 0: off; keyed by the parameter names of WATCHED_INPUTS)."""
+
+    joints: tuple[str, ...]
+    constraints: tuple[str, ...]
+    motions: tuple[str, ...]
+    sample_time: float
+    task_frame: str
+    sensor_frame: str
+    sensor_mounting_angle: float
+    wrench_skew: float
+    max_sample_interval: float
+    input_limits: InputLimits
+    contact_force_limit: float  # largest |lambda_d| a reference may ask for (N)
+    watchdog_ages: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -139,26 +149,31 @@ def signal_values(
 
 
 class ControlLoop:
-    """The controller node's logic on plain values: built from the node's validated parameters."""
+    """The controller node's logic on plain values: the supervised law, its surface and the loop's settings."""
 
-    def __init__(self, params: dict[str, Any], topics: InputTopics = InputTopics()):
-        self.params = validate_node(CONTROLLER_NODE, params, SCHEMA)
-        params = self.params
+    def __init__(
+        self,
+        supervised: SupervisedController,
+        surface: ConstraintSurface,
+        settings: LoopSettings,
+        topics: InputTopics = InputTopics(),
+    ):
+        self.settings = settings
         self.topics = topics
-        self.model = build_model(params)
-        self.surface = build_surface(params)
-        self.supervised = build_supervised_controller(params, self.model, self.surface)
-        self.controller = self.supervised.controller
-        self.supervisor = self.supervised.supervisor
-        self.input_limits = build_input_limits(params)
-        self.joints: list[str] = params["joints"]
-        self.constraints: list[str] = params["task.constraint_coordinates"]
-        self.motions: list[str] = params["task.motion_coordinates"]
+        self.model = supervised.model
+        self.surface = surface
+        self.supervised = supervised
+        self.controller = supervised.controller
+        self.supervisor = supervised.supervisor
+        self.input_limits = settings.input_limits
+        self.joints = list(settings.joints)
+        self.constraints = list(settings.constraints)
+        self.motions = list(settings.motions)
         self.estimate_names = [f"beta_{i + 1}" for i in range(self.model.parameter_count)]
         self.estimate_names += [f"mu.{c}" for c in self.constraints]
         self.signal_names = signal_names(self.joints, self.constraints, self.motions)
         self.pairing: InputPairing = InputPairing(
-            params["wrench_skew"], params["max_sample_interval"], (topics.state, topics.wrench, topics.reference)
+            settings.wrench_skew, settings.max_sample_interval, (topics.state, topics.wrench, topics.reference)
         )
         self.rejected: dict[str, dict[str, int]] = {}  # topic -> kind -> count
         self.received_ns: dict[str, int] = {}  # input -> clock time of its newest accepted message
@@ -185,9 +200,7 @@ class ControlLoop:
             check_joint_values(q, qd, limits)
             check_stamp(stamp_ns, self.latest_known_ns(now_ns), limits, "joint state")
             if self.last_state is not None:
-                check_continuity(
-                    q, stamp_ns, self.last_state[1], self.last_state[0], limits, self.params["sample_time"]
-                )
+                check_continuity(q, stamp_ns, self.last_state[1], self.last_state[0], limits, self.settings.sample_time)
         except RejectedInputError as error:
             return self.reject(self.topics.state, error)
         fresh = self.last_state is None or stamp_ns > self.last_state[0]
@@ -201,7 +214,7 @@ class ControlLoop:
         self, stamp_ns: int, frame_id: str, force: tuple, torque: tuple, now_ns: int
     ) -> RejectedInputError | None:
         """A wrench (force and torque 3-vectors in ``frame_id``): validated, then given to the timing rule."""
-        frames = (self.params["sensor.frame_id"], self.params["task.frame_id"])
+        frames = (self.settings.sensor_frame, self.settings.task_frame)
         try:
             cartesian = wrench_force(frame_id, force, torque, frames, self.input_limits)
             check_stamp(stamp_ns, self.latest_known_ns(now_ns), self.input_limits, "wrench")
@@ -220,7 +233,7 @@ class ControlLoop:
                 trajectory = make_trajectory()
             except TrajectoryError as error:
                 raise RejectedInputError("malformed", str(error)) from None
-            check_reference(trajectory, self.surface.motion_limits(), self.params["limits.contact_force"])
+            check_reference(trajectory, self.surface.motion_limits(), self.settings.contact_force_limit)
         except RejectedInputError as error:
             return self.reject(self.topics.reference, error)
         self.received_ns["reference"] = now_ns
@@ -229,9 +242,9 @@ class ControlLoop:
 
     def contact_force(self, frame: str, reading: np.ndarray, q: np.ndarray) -> np.ndarray:
         """F in the task frame: as read, or turned from the sensor frame with the controller's kinematics."""
-        if frame == self.params["task.frame_id"]:
+        if frame == self.settings.task_frame:
             return contact_force_in_task_space(self.model, reading)
-        return contact_force_from_sensor(self.model, q, reading, self.params["sensor.mounting_angle"])
+        return contact_force_from_sensor(self.model, q, reading, self.settings.sensor_mounting_angle)
 
     # ------------------------------------------------------------------ watchdogs
     def stale_inputs(self, now_ns: int) -> list[tuple[str, str]]:
@@ -239,7 +252,7 @@ class ControlLoop:
         and for a reference that no longer reaches the newest state."""
         stale = []
         for name, key in WATCHED_INPUTS:
-            limit = self.params[key]
+            limit = self.settings.watchdog_ages[key]
             if limit <= 0.0 or name not in self.received_ns:
                 continue
             age = (now_ns - self.received_ns[name]) * 1e-9
@@ -307,22 +320,10 @@ class ControlLoop:
         signals = answer.step.output.signals
         return [*signals.parameter_estimate.tolist(), *signals.friction_estimate.tolist()]
 
-    # ------------------------------------------------------------------ parameters
-    def update_parameters(self, changes: dict[str, Any]) -> str | None:
-        """Apply run-time changes between samples (validated as at start-up); the refusal's reason, or None."""
-        changes = {name: value for name, value in changes.items() if name in SCHEMA}
-        fixed = sorted(
-            name for name, value in changes.items() if name not in RUNTIME_PARAMETERS and value != self.params[name]
-        )
-        if fixed:
-            return f"{fixed} cannot change while the node runs (restart it with the new value)"
-        try:
-            validated = validate_node(CONTROLLER_NODE, {**self.params, **changes}, SCHEMA)
-        except ConfigError as error:
-            return str(error)
-        self.params = validated
-        apply_supervised_settings(self.supervised, validated)
-        self.input_limits = build_input_limits(validated)
-        self.pairing.skew_ns = round(validated["wrench_skew"] * NS)
-        self.pairing.max_interval = validated["max_sample_interval"]
-        return None
+    # ------------------------------------------------------------------ settings
+    def apply_settings(self, settings: LoopSettings) -> None:
+        """New settings between samples (the names, frames and sample time are those the loop was built with)."""
+        self.settings = settings
+        self.input_limits = settings.input_limits
+        self.pairing.skew_ns = round(settings.wrench_skew * NS)
+        self.pairing.max_interval = settings.max_sample_interval
