@@ -17,6 +17,7 @@ Two or more bags are each analysed into their own folder and compared (``bag_com
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,7 @@ from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.metrics import compute_metrics, error_metrics, estimate_errors
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.control.loop_outputs import run_series, series_columns, series_joints
 from adaptive_force_control.trajectories.reference_trajectory import NS, ReferenceBuffer
 
 from .bag_comparison import check_labels, default_labels, write_comparison
@@ -37,28 +39,9 @@ from .reference_conversion import reference_from_message, stamp_ns
 #: rcl_interfaces/msg/Log levels at or above which a plant log line explains an early end
 _ERROR_LEVEL = 40
 
-# (series name, signal prefix) taken from ~/signals, one column per element with that prefix
-_SIGNAL_SERIES = (
-    ("torque", "torque."),
-    ("motion", "motion."),
-    ("motion_velocity", "motion_velocity."),
-    ("motion_reference", "motion_reference."),
-    ("motion_velocity_reference", "motion_velocity_reference."),
-    ("normal_force", "normal_force."),
-    ("normal_force_reference", "normal_force_reference."),
-    ("contact_force", "contact_force."),
-    ("motion_error", "motion_error."),
-    ("force_error", "force_error."),
-    ("sliding_vector", "sliding_vector."),
-)
-
 
 def _stamp_ns(msg: Any) -> int:
     return stamp_ns(msg.header.stamp)
-
-
-def _columns(names: list[str], prefix: str) -> list[int]:
-    return [i for i, name in enumerate(names) if name.startswith(prefix)]
 
 
 class BagContents:
@@ -67,6 +50,7 @@ class BagContents:
     def __init__(self, path: Path, controller: str, plant: str):
         self.signals: dict[int, list[float]] = {}
         self.estimates: dict[int, list[float]] = {}
+        self.estimate_names: list[str] = []
         self.states: dict[int, tuple[list[str], list[float], list[float]]] = {}
         self.references: list[Any] = []  # /reference messages in recorded order
         self.ground_truth: dict[int, list[float]] = {}
@@ -83,6 +67,7 @@ class BagContents:
                 self.signal_names = list(msg.name)
                 self.signals[_stamp_ns(msg)] = list(msg.position)
             elif topic == estimates_topic:
+                self.estimate_names = list(msg.name)
                 self.estimates[_stamp_ns(msg)] = list(msg.position)
             elif topic == "/joint_states":
                 self.states[_stamp_ns(msg)] = (list(msg.name), list(msg.position), list(msg.velocity))
@@ -115,24 +100,25 @@ def series_from_bag(
             f"{controller}/estimates message with their stamp"
         )
     names = contents.signal_names
-    values = np.array([contents.signals[s] for s in stamps])
-    series: dict[str, np.ndarray] = {"time": (np.array(stamps) - start) / NS}
-    joints = [name.removeprefix("torque.") for name in names if name.startswith("torque.")]
-    for key, prefix in _SIGNAL_SERIES:
-        series[key] = values[:, _columns(names, prefix)]
-    if contents.states:
-        positions, velocities = [], []
-        for stamp in stamps:
-            state_names, position, velocity = contents.states[stamp]
-            order = [state_names.index(joint) for joint in joints]
-            positions.append([position[i] for i in order])
-            velocities.append([velocity[i] for i in order])
-        series["q"], series["qd"] = np.array(positions), np.array(velocities)
-    estimates = np.array([contents.estimates[s] for s in stamps])
-    m = series["normal_force"].shape[1]
-    series["parameter_estimate"] = estimates[:, :-m]
-    series["friction_estimate"] = estimates[:, -m:]
-    series["q_sigma_min"] = values[:, names.index("q_sigma_min")]
+    joints = series_joints(names)
+    missing = (joints, [math.nan] * len(joints), [math.nan] * len(joints))  # a sample whose state was not recorded
+    positions, velocities = [], []
+    for stamp in stamps:
+        state_names, position, velocity = contents.states.get(stamp, missing)
+        order = [state_names.index(joint) for joint in joints]
+        positions.append([position[i] for i in order])
+        velocities.append([velocity[i] for i in order])
+    series = run_series(
+        (np.array(stamps) - start) / NS,
+        positions,
+        velocities,
+        names,
+        [contents.signals[s] for s in stamps],
+        contents.estimate_names,
+        [contents.estimates[s] for s in stamps],
+    )
+    if not contents.states:  # a bag without /joint_states: no q and dq/dt to show
+        del series["q"], series["qd"]
     return series, contents
 
 
@@ -160,8 +146,8 @@ def motion_start_ns(contents: BagContents) -> int:
 def true_errors(contents: BagContents) -> dict[str, np.ndarray] | None:
     """The plant's true e_p and e_f at each ~/ground_truth sample the recorded reference covers."""
     names = contents.signal_names
-    constraints = [n.removeprefix("normal_force.") for n in names if n.startswith("normal_force.")]
-    motions = [n.removeprefix("motion.") for n in names if n.startswith("motion.")]
+    constraints = [names[i].removeprefix("normal_force.") for i in series_columns(names, "normal_force")]
+    motions = [names[i].removeprefix("motion.") for i in series_columns(names, "motion")]
     if not contents.ground_truth or not contents.references:
         return None
     references = ReferenceBuffer(keep=len(contents.references))

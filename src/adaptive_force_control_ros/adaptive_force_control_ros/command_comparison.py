@@ -18,6 +18,7 @@ import numpy as np
 from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.control.loop_outputs import series_columns
 from adaptive_force_control.trajectories.reference_trajectory import NS
 
 from .reference_conversion import stamp_ns
@@ -41,7 +42,7 @@ def commanded_samples(bag: Path, controller: str = "/adaptive_controller") -> Sa
         msg = message.ros_msg
         if message.channel.topic == signals_topic:
             if columns is None:
-                columns = [i for i, name in enumerate(msg.name) if name.startswith("torque.")]
+                columns = series_columns(msg.name, "torque")
             samples.torque[stamp_ns(msg.header.stamp)] = np.array([msg.position[i] for i in columns])
         else:
             samples.estimates[stamp_ns(msg.header.stamp)] = np.array(msg.position)

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from adaptive_force_control.control.controller import ControllerSignals, ControlOutput, Measurement
+from adaptive_force_control.control.controller import ControlOutput, Measurement
 from adaptive_force_control.control.input_pairing import InputPairing
 from adaptive_force_control.control.input_validation import (
     InputLimits,
@@ -32,11 +32,11 @@ from adaptive_force_control.control.input_validation import (
     latest_known_ns,
     wrench_force,
 )
+from adaptive_force_control.control.loop_outputs import estimate_names, estimate_values, signal_names, signal_values
 from adaptive_force_control.control.supervised_control import SupervisedController, SupervisedStep
 from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, contact_force_in_task_space
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
-from adaptive_force_control.trajectories.trajectory import Reference
 
 #: the inputs a watchdog watches: name and age parameter
 WATCHED_INPUTS = (
@@ -82,7 +82,7 @@ class LoopAnswer:
     now_ns: int
     stamp_ns: int | None = None  # the state's stamp (None: a safe answer to an unpaired state)
     step: SupervisedStep | None = None
-    contact_force: np.ndarray | None = None
+    measurement: Measurement | None = None  # q, dq/dt and F in the task frame, as the law received them
     received: Any = None  # what the caller attached to the state (e.g. its arrival time)
 
     @property
@@ -96,56 +96,6 @@ class WatchdogAnswer:
 
     torque: np.ndarray
     entered: str | None
-
-
-#: entries of F of (3): the Cartesian force (x, y planar; x, y, z spatial), then the parts dual to the
-#: tool's roll, pitch and yaw coordinates
-CONTACT_FORCE_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
-
-
-def signal_names(joints: list[str], constraints: list[str], motions: list[str]) -> list[str]:
-    """Element names of the ~/signals vector, in order."""
-    names = [f"normal_force.{c}" for c in constraints]
-    names += [f"normal_force_reference.{c}" for c in constraints]
-    names += [f"force_error.{c}" for c in constraints]
-    names += [f"force_error_integral.{c}" for c in constraints]
-    names += [f"motion.{p}" for p in motions]
-    names += [f"motion_velocity.{p}" for p in motions]
-    names += [f"motion_reference.{p}" for p in motions]
-    names += [f"motion_velocity_reference.{p}" for p in motions]
-    names += [f"motion_error.{p}" for p in motions]
-    names += [f"motion_error_rate.{p}" for p in motions]
-    names += [f"sliding_vector.{r}" for r in [*constraints, *motions]]
-    names += [f"task_torque.{r}" for r in [*constraints, *motions]]
-    names += [f"slip.{p}" for p in motions]
-    names += [f"contact_force.{axis}" for axis in CONTACT_FORCE_AXES[: len(constraints) + len(motions)]]
-    names += [f"torque.{j}" for j in joints]
-    names += ["q_sigma_min", "controlling"]
-    return names
-
-
-def signal_values(
-    signals: ControllerSignals, reference: Reference, contact_force: np.ndarray, torque: np.ndarray, controlling: bool
-) -> list[float]:
-    """The ~/signals vector in the order of signal_names (torque: what was commanded)."""
-    parts = [
-        signals.normal_force,
-        reference.normal_force,
-        signals.force_error,
-        signals.force_error_integral,
-        signals.motion,
-        signals.motion_velocity,
-        reference.motion,
-        reference.motion_velocity,
-        signals.motion_error,
-        signals.motion_error_rate,
-        signals.sliding_vector,
-        signals.task_torque,
-        signals.slip,
-        contact_force,
-        torque,
-    ]
-    return [*np.concatenate(parts).tolist(), signals.q_sigma_min, float(controlling)]
 
 
 class ControlLoop:
@@ -169,8 +119,7 @@ class ControlLoop:
         self.joints = list(settings.joints)
         self.constraints = list(settings.constraints)
         self.motions = list(settings.motions)
-        self.estimate_names = [f"beta_{i + 1}" for i in range(self.model.parameter_count)]
-        self.estimate_names += [f"mu.{c}" for c in self.constraints]
+        self.estimate_names = estimate_names(self.model.parameter_count, self.constraints)
         self.signal_names = signal_names(self.joints, self.constraints, self.motions)
         self.pairing: InputPairing = InputPairing(
             settings.wrench_skew, settings.max_sample_interval, (topics.state, topics.wrench, topics.reference)
@@ -302,23 +251,25 @@ class ControlLoop:
         now_ns = clock()
         q, qd, received = sample.state
         frame, reading = sample.wrench
-        force = self.contact_force(frame, reading, q)
-        step = self.supervised.step(
-            Measurement(q, qd, force), sample.reference, sample.interval, self.stale_inputs(now_ns)
-        )
-        return LoopAnswer(step.command.torque, now_ns, sample.stamp_ns, step, force, received)
+        measurement = Measurement(q, qd, self.contact_force(frame, reading, q))
+        step = self.supervised.step(measurement, sample.reference, sample.interval, self.stale_inputs(now_ns))
+        return LoopAnswer(step.command.torque, now_ns, sample.stamp_ns, step, measurement, received)
 
-    def signals(self, answer: LoopAnswer) -> list[float]:
-        """The ~/signals vector of a computed sample that produced an output."""
+    def signals(self, answer: LoopAnswer, diagnostics: bool = True) -> list[float]:
+        """The ~/signals vector of a computed sample that produced an output (loop_outputs.signal_values)."""
         step = answer.step
         return signal_values(
-            step.output.signals, step.reference, answer.contact_force, step.command.torque, step.command.controlling
+            step.output.signals,
+            step.reference,
+            answer.measurement.contact_force,
+            step.command.torque,
+            step.command.controlling,
+            diagnostics,
         )
 
     def estimates(self, answer: LoopAnswer) -> list[float]:
         """beta_hat then mu_hat of a computed sample that produced an output."""
-        signals = answer.step.output.signals
-        return [*signals.parameter_estimate.tolist(), *signals.friction_estimate.tolist()]
+        return estimate_values(answer.step.output.signals)
 
     # ------------------------------------------------------------------ settings
     def apply_settings(self, settings: LoopSettings) -> None:

@@ -26,32 +26,10 @@ from adaptive_force_control.configuration.plant_builders import build_plant, bui
 from adaptive_force_control.configuration.robot_builders import build_model, build_surface
 from adaptive_force_control.configuration.scenario import Scenario
 from adaptive_force_control.configuration.trajectory_builders import build_trajectory
+from adaptive_force_control.control.loop_outputs import DIAGNOSTIC_SERIES, RUN_SERIES
 from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.plants.rigid_plant import PlantFaultError
 from adaptive_force_control.sensing.lockstep_sensing import LockstepSensing
-
-#: per-sample columns: name -> number of entries is taken from the data
-SERIES_ORDER = (
-    "time",
-    "q",
-    "qd",
-    "torque",
-    "motion",
-    "motion_velocity",
-    "motion_reference",
-    "motion_velocity_reference",
-    "normal_force",
-    "normal_force_reference",
-    "contact_force",
-    "motion_error",
-    "force_error",
-    "sliding_vector",
-    "parameter_estimate",
-    "friction_estimate",
-    "q_sigma_min",
-)
-#: the series only a reader of diagnostics asks for (see run)
-DIAGNOSTIC_SERIES = ("q_sigma_min",)
 
 
 @dataclass
@@ -111,7 +89,7 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None, diagnostic
         sensing.tare_wrench(plant.measure())
     truth: dict[str, list] = {"normal_force": [], "force_error": [], "motion_error": []}
     steps = round(scenario.duration / scenario.sample_time)
-    rows: dict[str, list] = {name: [] for name in SERIES_ORDER if diagnostics or name not in DIAGNOSTIC_SERIES}
+    rows: dict[str, list] = {name: [] for name in RUN_SERIES if diagnostics or name not in DIAGNOSTIC_SERIES}
     termination, message, fault_time = "completed", "", None
     for k in range(steps + 1):
         try:
