@@ -30,7 +30,7 @@ from adaptive_force_control.configuration.plant_builders import build_plant
 from adaptive_force_control.configuration.robot_builders import build_model, build_surface
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.control.task_space import task_kinematics
-from adaptive_force_control.sensing.sensor_schedule import CommandWatchdog, PhysicsPacer, SensorSchedule
+from adaptive_force_control.simulation.driver_timing import CommandWatchdog, PhysicsPacer, SensorSchedule
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 MS = 1_000_000

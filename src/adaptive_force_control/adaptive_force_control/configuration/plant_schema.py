@@ -19,7 +19,7 @@ from adaptive_force_control.plants.mujoco_settings import (
     DEFAULT_SOLREFFRICTION,
     DEFAULT_TIMESTEP,
 )
-from adaptive_force_control.sensing.sensor_schedule import COMMAND_LOSS_ACTIONS
+from adaptive_force_control.simulation.driver_timing import COMMAND_LOSS_ACTIONS
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 
 PLANT_SCHEMA: dict[str, Spec] = {
