@@ -1,14 +1,12 @@
 """Trajectory node: the desired motion r_pd and normal force lambda_d on /reference, over a horizon.
 
-The motion starts ``start_delay`` after the stamp of the first joint state the node
-receives, on the driver's own time base (sim time, wall time or a robot's clock: no /clock
-needed); before that the reference holds the motion's initial point (r_pd(0) at rest,
-lambda_d(0)), so the controller settles in contact first. Each message is a
-``trajectory_msgs/JointTrajectory`` as joint_trajectory_controller reads one: header
-stamp = the motion's start, points every ``point_stride`` sample times over ``horizon``
-seconds from the newest state on (points before the start have negative time_from_start).
-A new message goes out once the newest state is past the middle of the last one, so the
-controller always holds at least half a horizon ahead of it.
+The core's ``ReferencePublisher`` decides when which horizon goes out: the motion starts
+``start_delay`` after the stamp of the first joint state the node receives, on the driver's
+own time base (no /clock needed), and a new horizon is due once the newest state is past the
+middle of the last one. Each message is a ``trajectory_msgs/JointTrajectory`` as
+joint_trajectory_controller reads one: header stamp = the motion's start, points every
+``point_stride`` sample times over ``horizon`` seconds from the newest state on (points
+before the start have negative time_from_start).
 """
 
 from __future__ import annotations
@@ -16,13 +14,12 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from adaptive_force_control.configuration.nodes import TRAJECTORY_NODE
 from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
-from adaptive_force_control.configuration.trajectory_builders import build_trajectory
+from adaptive_force_control.configuration.trajectory_builders import build_reference_publisher
 from adaptive_force_control.configuration.trajectory_schema import trajectory_schema
 from adaptive_force_control.control.input_validation import (
     InputLimits,
@@ -30,8 +27,6 @@ from adaptive_force_control.control.input_validation import (
     check_stamp,
     latest_known_ns,
 )
-from adaptive_force_control.trajectories.reference_trajectory import SampledTrajectory, sample_on_grid
-from adaptive_force_control.trajectories.trajectory import Reference
 
 from . import interface
 from .node_runtime import StoppableNode, clock_ns, run_node
@@ -49,18 +44,12 @@ class TrajectoryNode(StoppableNode):
         shared = declare(self, TRAJECTORY_NODE, SHARED_SCHEMA)
         params = declare_and_validate(self, TRAJECTORY_NODE, {**SHARED_SCHEMA, **trajectory_schema(shared)})
         self.params = params
-        self.trajectory = build_trajectory(params)
-        self.constraint_names = params["task.constraint_coordinates"]
-        self.motion_names = params["task.motion_coordinates"]
-        self.point_period_ns = interface.sample_period_ns(params["sample_time"]) * params["point_stride"]
-        self.points = max(2, round(params["horizon"] * 1e9 / self.point_period_ns) + 1)
+        self.references = build_reference_publisher(params)
         self.publisher = self.create_publisher(interface.JointTrajectory, interface.REFERENCE_TOPIC, interface.LOOP_QOS)
-        self.reference_out = interface.ReferenceOut(self.constraint_names, self.motion_names)
+        self.reference_out = interface.ReferenceOut(
+            params["task.constraint_coordinates"], params["task.motion_coordinates"]
+        )
         self.create_subscription(interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, STATE_QOS)
-        self.start_ns: int | None = None
-        self.newest_ns: int | None = None
-        self.published_until: int | None = None  # last knot sent
-        self.last_chunk: SampledTrajectory | None = None  # its knots are reused by the next horizon
         self.waiting_logged = False
         lead = params["max_stamp_lead"]
         self.stamp_limits = InputLimits(math.inf, math.inf, math.inf, max_stamp_lead=lead, max_stamp_age=0.0)
@@ -78,7 +67,7 @@ class TrajectoryNode(StoppableNode):
         reference away from the robot's time)."""
         stamp = interface.from_stamp(msg.header.stamp)
         try:
-            now = latest_known_ns(clock_ns(self.get_clock()), self.newest_ns)
+            now = latest_known_ns(clock_ns(self.get_clock()), self.references.newest_ns)
             check_stamp(stamp, now, self.stamp_limits, "joint state")
         except RejectedInputError as error:
             self.rejected += 1
@@ -87,32 +76,17 @@ class TrajectoryNode(StoppableNode):
                 self.last_warning = now
                 self.get_logger().warning(f"ignored a joint state ({self.rejected} in all): {error.reason}")
             return
-        if self.start_ns is None:
-            self.start_ns = stamp + round(self.params["start_delay"] * 1e9)
+        if self.references.observe(stamp):
             self.get_logger().info(
-                f"first joint state stamped {stamp * 1e-9:.6f} s: the motion starts at {self.start_ns * 1e-9:.6f} s"
+                f"first joint state stamped {stamp * 1e-9:.6f} s: the motion starts at "
+                f"{self.references.start_ns * 1e-9:.6f} s"
             )
-        if self.newest_ns is None or stamp > self.newest_ns:
-            self.newest_ns = stamp
         self.publish_due()
 
-    def reference_at(self, t: float) -> Reference:
-        """The trajectory at t after the motion's start; before it, its initial point held at rest."""
-        if t >= 0.0:
-            return self.trajectory.at(t)
-        initial = self.trajectory.at(0.0)
-        rest = np.zeros_like(initial.motion_velocity)
-        return Reference(t, initial.motion, rest, rest, initial.normal_force)
-
     def publish_due(self) -> None:
-        """A new horizon once the newest state is past the middle of the last one (none is lost:
-        it waits for the required subscribers)."""
-        if self.start_ns is None or self.newest_ns is None:
+        """A new horizon once it is due (none is lost: it waits for the required subscribers)."""
+        if not self.references.due():
             return
-        if self.published_until is not None:
-            middle = self.published_until - (self.points - 1) // 2 * self.point_period_ns
-            if self.newest_ns < middle:
-                return
         if self.publisher.get_subscription_count() < self.params["required_subscribers"]:
             if not self.waiting_logged:
                 self.waiting_logged = True
@@ -120,13 +94,7 @@ class TrajectoryNode(StoppableNode):
                     f"waiting for {self.params['required_subscribers']} subscriber(s) on {interface.REFERENCE_TOPIC}"
                 )
             return
-        first = (self.newest_ns - self.start_ns) // self.point_period_ns
-        chunk = sample_on_grid(
-            self.reference_at, self.start_ns, self.point_period_ns, first, self.points, self.last_chunk
-        )
-        self.last_chunk = chunk
-        self.publisher.publish(self.reference_out.message(chunk))
-        self.published_until = chunk.last_ns
+        self.publisher.publish(self.reference_out.message(self.references.next_horizon()))
 
 
 def main(argv: list[str] | None = None) -> int:
