@@ -42,7 +42,7 @@ from adaptive_force_control.control.control_loop import ControlLoop, InputTopics
 
 from .bag_parameters import node_parameters
 from .command_comparison import Samples, commanded_samples, compare
-from .reference_conversion import reference_from_message, stamp_ns
+from .reference_conversion import joint_state_input, reference_from_message, wrench_input
 from .topic_names import JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, REFERENCE_TOPIC, WRENCH_TOPIC
 
 TOPICS = InputTopics(JOINT_STATES_TOPIC, WRENCH_TOPIC, REFERENCE_TOPIC)
@@ -160,16 +160,9 @@ def rerun(
 def accept(loop: ControlLoop, topic: str, msg: Any, now: int) -> None:
     """One recorded input into the loop, as the node's subscription callbacks give it."""
     if topic == JOINT_STATES_TOPIC:
-        loop.accept_state(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.velocity, now)
+        loop.accept_state(joint_state_input(msg), now)
     elif topic == WRENCH_TOPIC:
-        w = msg.wrench
-        loop.accept_wrench(
-            stamp_ns(msg.header.stamp),
-            msg.header.frame_id,
-            (w.force.x, w.force.y, w.force.z),
-            (w.torque.x, w.torque.y, w.torque.z),
-            now,
-        )
+        loop.accept_wrench(wrench_input(msg), now)
     else:
         loop.accept_reference(partial(reference_from_message, msg, loop.constraints, loop.motions), now)
 

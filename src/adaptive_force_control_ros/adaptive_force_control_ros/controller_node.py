@@ -47,7 +47,7 @@ from adaptive_force_control.series_statistics import spread
 
 from . import interface
 from .node_runtime import StoppableNode, clock_ns, run_node
-from .reference_conversion import reference_from_message
+from .reference_conversion import joint_state_input, reference_from_message, wrench_input
 from .ros_parameters import declare_and_validate
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
@@ -136,20 +136,11 @@ class ControllerNode(StoppableNode):
                     accept(taken[0])
 
     def accept_state(self, msg: interface.JointState) -> None:
-        stamp = interface.from_stamp(msg.header.stamp)
-        error = self.loop.accept_state(stamp, msg.name, msg.position, msg.velocity, self.now_ns(), time.monotonic())
+        error = self.loop.accept_state(joint_state_input(msg), self.now_ns(), time.monotonic())
         self.report_rejection(interface.JOINT_STATES_TOPIC, error)
 
     def accept_wrench(self, msg: interface.WrenchStamped) -> None:
-        w = msg.wrench
-        error = self.loop.accept_wrench(
-            interface.from_stamp(msg.header.stamp),
-            msg.header.frame_id,
-            (w.force.x, w.force.y, w.force.z),
-            (w.torque.x, w.torque.y, w.torque.z),
-            self.now_ns(),
-        )
-        self.report_rejection(interface.WRENCH_TOPIC, error)
+        self.report_rejection(interface.WRENCH_TOPIC, self.loop.accept_wrench(wrench_input(msg), self.now_ns()))
 
     def accept_reference(self, msg: interface.JointTrajectory) -> None:
         convert = partial(reference_from_message, msg, self.loop.constraints, self.loop.motions)

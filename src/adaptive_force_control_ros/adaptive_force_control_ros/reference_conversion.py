@@ -1,4 +1,5 @@
-"""Messages -> the core's numbers, without any ROS import: stamps, and /reference -> SampledTrajectory.
+"""Messages -> the core's values, without any ROS import: stamps, joint states and wrenches as the
+control loop's inputs, and /reference -> SampledTrajectory.
 
 They read message fields by name, so they take a message as rclpy delivers it and as an
 MCAP reader decodes it from a bag alike.
@@ -11,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from adaptive_force_control.control.loop_inputs import JointStateInput, WrenchInput
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
 
 #: what each point carries, per task coordinate (r_p: r_pd and derivatives; r_f: lambda_d in effort)
@@ -20,6 +22,22 @@ POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")
 def stamp_ns(stamp: Any) -> int:
     """A builtin_interfaces Time or Duration in nanoseconds."""
     return stamp.sec * NS + stamp.nanosec
+
+
+def joint_state_input(msg: Any) -> JointStateInput:
+    """A sensor_msgs/JointState as the loop's input (its arrays as they are: the loop validates them)."""
+    return JointStateInput(stamp_ns(msg.header.stamp), msg.name, msg.position, msg.velocity)
+
+
+def wrench_input(msg: Any) -> WrenchInput:
+    """A geometry_msgs/WrenchStamped as the loop's input."""
+    w = msg.wrench
+    return WrenchInput(
+        stamp_ns(msg.header.stamp),
+        msg.header.frame_id,
+        (w.force.x, w.force.y, w.force.z),
+        (w.torque.x, w.torque.y, w.torque.z),
+    )
 
 
 def reference_from_message(msg: Any, constraint_names: Sequence[str], motion_names: Sequence[str]) -> SampledTrajectory:

@@ -32,6 +32,7 @@ from adaptive_force_control.control.input_validation import (
     latest_known_ns,
     wrench_force,
 )
+from adaptive_force_control.control.loop_inputs import JointStateInput, WrenchInput
 from adaptive_force_control.control.loop_outputs import estimate_names, estimate_values, signal_names, signal_values
 from adaptive_force_control.control.supervised_control import SupervisedController, SupervisedStep
 from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, contact_force_in_task_space
@@ -139,13 +140,13 @@ class ControlLoop:
         kinds[error.kind] = kinds.get(error.kind, 0) + 1
         return error
 
-    def accept_state(
-        self, stamp_ns: int, names: Any, position: Any, velocity: Any, now_ns: int, received: Any = None
-    ) -> RejectedInputError | None:
-        """A joint state: validated, then given to the timing rule; the error if it was refused."""
+    def accept_state(self, state: JointStateInput, now_ns: int, received: Any = None) -> RejectedInputError | None:
+        """A joint state: validated, then given to the timing rule; the error if it was refused.
+        ``received`` is handed back with the sample computed from it (LoopAnswer.received)."""
         limits = self.input_limits
+        stamp_ns = state.stamp_ns
         try:
-            q, qd = joint_state_values(names, position, velocity, self.joints)
+            q, qd = joint_state_values(state.names, state.position, state.velocity, self.joints)
             check_joint_values(q, qd, limits)
             check_stamp(stamp_ns, self.latest_known_ns(now_ns), limits, "joint state")
             if self.last_state is not None:
@@ -159,18 +160,16 @@ class ControlLoop:
             self.received_ns["state"] = now_ns
         return None
 
-    def accept_wrench(
-        self, stamp_ns: int, frame_id: str, force: tuple, torque: tuple, now_ns: int
-    ) -> RejectedInputError | None:
-        """A wrench (force and torque 3-vectors in ``frame_id``): validated, then given to the timing rule."""
+    def accept_wrench(self, wrench: WrenchInput, now_ns: int) -> RejectedInputError | None:
+        """A wrench: validated (a force in the sensor's or the task frame), then given to the timing rule."""
         frames = (self.settings.sensor_frame, self.settings.task_frame)
         try:
-            cartesian = wrench_force(frame_id, force, torque, frames, self.input_limits)
-            check_stamp(stamp_ns, self.latest_known_ns(now_ns), self.input_limits, "wrench")
+            cartesian = wrench_force(wrench.frame_id, wrench.force, wrench.torque, frames, self.input_limits)
+            check_stamp(wrench.stamp_ns, self.latest_known_ns(now_ns), self.input_limits, "wrench")
         except RejectedInputError as error:
             return self.reject(self.topics.wrench, error)
         self.received_ns["wrench"] = now_ns
-        self.pairing.add_wrench(stamp_ns, (frame_id, cartesian[: self.model.position_dimension]))
+        self.pairing.add_wrench(wrench.stamp_ns, (wrench.frame_id, cartesian[: self.model.position_dimension]))
         return None
 
     def accept_reference(
