@@ -1,14 +1,15 @@
-"""In-process experiment: the plant, the trajectory and the controller in one loop.
+"""In-process experiment: the lockstep graph's cores in one loop, no ROS (``lockstep_graph``).
 
 Sample order (the same as the ROS graph in lockstep): at t_k the plant reports q, dq/dt
 and the contact force under the torque still held from the previous sample, the
 controller computes the torque from them and the reference at t_k, and the plant holds
-that torque until t_{k+1}.
+that torque until t_{k+1}. Every input goes through the controller's ``ControlLoop``
+(validation, the timing rule, watchdogs, the supervisor), as in the controller node.
 
 With the plant's sensor chain on (``sensing.*``), the controller sees what the lockstep
-simulator would publish (lockstep_sensing): corrupted, delayed or missing measurements; a
-sample with nothing to compute holds the torque, and only computed samples are rows. The
-plant's true values at those rows are in ``RunResult.truth``.
+simulator publishes: corrupted, delayed or missing measurements; a sample with nothing to
+compute holds the torque, and only computed samples are rows. The plant's true values at
+those rows are in ``RunResult.truth``.
 """
 
 from __future__ import annotations
@@ -18,18 +19,19 @@ import sys
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from adaptive_force_control.configuration.controller_builders import build_supervised_controller
-from adaptive_force_control.configuration.plant_builders import build_plant, build_sensing
-from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+from adaptive_force_control.configuration.controller_builders import build_control_loop
 from adaptive_force_control.configuration.scenario import Scenario
-from adaptive_force_control.configuration.trajectory_builders import build_trajectory
-from adaptive_force_control.control.loop_outputs import DIAGNOSTIC_SERIES, RUN_SERIES
+from adaptive_force_control.configuration.simulator_builders import build_sampled_simulator
+from adaptive_force_control.configuration.trajectory_builders import build_reference_publisher
+from adaptive_force_control.control.loop_outputs import run_series
 from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.plants.rigid_plant import PlantFaultError
-from adaptive_force_control.sensing.lockstep_sensing import LockstepSensing
+from adaptive_force_control.runners.lockstep_graph import LockstepGraph, NoCommandError, SimulatorOutputs
+from adaptive_force_control.trajectories.reference_trajectory import NS
 
 
 @dataclass
@@ -44,6 +46,11 @@ class RunResult:
     reversals: list[float] = field(default_factory=list)
     #: with sensing on: the plant's true normal_force, force_error and motion_error at each row
     truth: dict[str, np.ndarray] = field(default_factory=dict)
+    #: what became of the inputs in the controller's loop (its timing rule's counts, rejected by kind)
+    #: and its supervisor's safe-state entries by fault kind
+    inputs: dict[str, int] = field(default_factory=dict)
+    rejected: dict[str, dict[str, int]] = field(default_factory=dict)
+    safe_state_entries: dict[str, int] = field(default_factory=dict)
 
     @property
     def time(self) -> np.ndarray:
@@ -65,84 +72,82 @@ def stderr_progress(label: str) -> ProgressCallback:
     return report
 
 
+def build_graph(scenario: Scenario) -> LockstepGraph:
+    """The scenario's nodes' cores: the lockstep simulator (stopping at the duration), the trajectory's
+    horizons and the controller's loop, each built from its own section."""
+    plant = {**scenario.plant, "stop_time": scenario.duration}
+    simulator, _ = build_sampled_simulator(plant, mode="lockstep")
+    if plant["sensing.tare_at_start"]:
+        simulator.sensors.tare()
+    outputs = SimulatorOutputs(tuple(plant["joints"]), plant["sensor.frame_id"])
+    return LockstepGraph(
+        simulator, outputs, build_reference_publisher(scenario.trajectory), build_control_loop(scenario.controller)
+    )
+
+
 def run(scenario: Scenario, progress: ProgressCallback | None = None, diagnostics: bool = True) -> RunResult:
     """Simulate the scenario; a plant fault ends the run early and is recorded, not raised.
 
     ``diagnostics`` false leaves out the series no metric needs (q_sigma_min, which costs an
     evaluation of M(r) and Q (27) at every sample), as a sweep does.
     """
-    model = build_model(scenario.plant)  # the true robot (with the plant's payload, if any)
-    surface = build_surface(scenario.plant)
-    plant = build_plant(scenario.plant, model, surface)
-    controller_model = build_model(scenario.controller)  # what the controller knows of it
-    supervised = build_supervised_controller(scenario.controller, controller_model, surface)
-    trajectory = build_trajectory(scenario.trajectory)
-    sensing = LockstepSensing(
-        build_sensing(scenario.plant, model, surface),
-        model,
-        scenario.sample_time,
-        scenario.plant["sensor.mounting_angle"],
-        scenario.controller["sensor.mounting_angle"],
-        scenario.controller["max_sample_interval"],
-    )
-    if scenario.plant["sensing.tare_at_start"]:
-        sensing.tare_wrench(plant.measure())
+    graph = build_graph(scenario)
+    loop, simulator = graph.loop, graph.simulator
+    rows: dict[str, list[Any]] = {"time": [], "q": [], "qd": [], "signals": [], "estimates": []}
     truth: dict[str, list] = {"normal_force": [], "force_error": [], "motion_error": []}
-    steps = round(scenario.duration / scenario.sample_time)
-    rows: dict[str, list] = {name: [] for name in RUN_SERIES if diagnostics or name not in DIAGNOSTIC_SERIES}
+    sensing = simulator.sensors.chain.enabled
+    model, surface = simulator.sensors.model, loop.surface
     termination, message, fault_time = "completed", "", None
-    for k in range(steps + 1):
-        try:
-            measured = plant.measure()
-            sensed = sensing.receive(measured)
-            if sensed is None:  # no command answers this sample: the plant holds its torque
-                if k < steps:
-                    plant.step(plant.torque)
-                continue
-            reference = trajectory.at(sensed.reference_time)
-            stepped = supervised.step(sensed.measurement, reference, sensed.interval)
-            if stepped.output is None:  # in one process the law's failure ends the run
-                raise SingularJacobianError(supervised.supervisor.fault)
-            signals, command, reference = stepped.output.signals, stepped.command, stepped.reference
-            row = {
-                "time": sensed.time,
-                "q": sensed.measurement.position,
-                "qd": sensed.measurement.velocity,
-                "torque": command.torque,
-                "motion": signals.motion,
-                "motion_velocity": signals.motion_velocity,
-                "motion_reference": reference.motion,
-                "motion_velocity_reference": reference.motion_velocity,
-                "normal_force": signals.normal_force,
-                "normal_force_reference": reference.normal_force,
-                "contact_force": sensed.measurement.contact_force,
-                "motion_error": signals.motion_error,
-                "force_error": signals.force_error,
-                "sliding_vector": signals.sliding_vector,
-                "parameter_estimate": signals.parameter_estimate,
-                "friction_estimate": signals.friction_estimate,
-            }
-            if diagnostics:
-                row["q_sigma_min"] = signals.q_sigma_min
-            for name, value in row.items():
-                rows[name].append(value)
-            if sensing.chain.enabled:
-                true_motion = surface.task_coordinates(model.forward_kinematics(sensed.truth.position))
-                truth["normal_force"].append(sensed.truth.normal_force)
-                truth["force_error"].append(sensed.truth.normal_force - reference.normal_force)
-                truth["motion_error"].append(true_motion[surface.constraint_count :] - reference.motion)
-            if progress is not None:
-                progress(measured.time, scenario.duration)
-            if k < steps:
-                plant.step(command.torque)
-        except (PlantFaultError, SingularJacobianError) as fault:
-            termination = type(fault).__name__
-            message = str(fault)
-            fault_time = getattr(fault, "time", rows["time"][-1] if rows["time"] else 0.0)
-            break
-    series = {name: np.array(values, dtype=float) for name, values in rows.items()}
+    try:
+        step = graph.start()
+        while step.fault is None and not step.finished:
+            answer = graph.answer()
+            if answer.step is not None:
+                if answer.output is None:  # in one process the law's failure ends the run
+                    raise SingularJacobianError(loop.supervisor.fault)
+                rows["time"].append(answer.stamp_ns / NS)
+                rows["q"].append(answer.measurement.position)
+                rows["qd"].append(answer.measurement.velocity)
+                rows["signals"].append(loop.signals(answer, diagnostics))
+                rows["estimates"].append(loop.estimates(answer))
+                if sensing:
+                    sampled, reference = answer.received, answer.step.reference
+                    true_motion = surface.task_coordinates(model.forward_kinematics(sampled.position))
+                    truth["normal_force"].append(sampled.normal_force)
+                    truth["force_error"].append(sampled.normal_force - reference.normal_force)
+                    truth["motion_error"].append(true_motion[surface.constraint_count :] - reference.motion)
+                if progress is not None:
+                    progress(simulator.time, scenario.duration)
+            step = graph.command(answer.torque)
+        if step.fault is not None:
+            raise step.fault
+    except (PlantFaultError, SingularJacobianError, NoCommandError) as fault:
+        termination = type(fault).__name__
+        message = str(fault)
+        fault_time = getattr(fault, "time", rows["time"][-1] if rows["time"] else 0.0)
+    series = run_series(
+        rows["time"],
+        rows["q"],
+        rows["qd"],
+        loop.signal_names,
+        rows["signals"],
+        loop.estimate_names,
+        rows["estimates"],
+        diagnostics,
+    )
     true_series = {name: np.array(values, dtype=float) for name, values in truth.items() if values}
-    return RunResult(scenario.name, series, termination, message, fault_time, list(plant.reversals), true_series)
+    return RunResult(
+        scenario.name,
+        series,
+        termination,
+        message,
+        fault_time,
+        list(simulator.plant.reversals),
+        true_series,
+        inputs=dict(vars(loop.pairing.counts)),
+        rejected={topic: dict(kinds) for topic, kinds in loop.rejected.items()},
+        safe_state_entries=dict(loop.supervisor.counts.entries),
+    )
 
 
 def _run_quietly_or_not(scenario: Scenario, quiet: bool) -> RunResult:
