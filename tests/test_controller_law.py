@@ -18,7 +18,7 @@ from adaptive_force_control.control.task_space import (
     inertia_basis,
     task_kinematics,
 )
-from adaptive_force_control.plants.rigid_plant import state_on_surface
+from adaptive_force_control.plants.plant_interface import state_on_surface
 from adaptive_force_control.trajectories.trajectory import Reference
 
 BASELINE = "config/scenarios/baseline.yaml"

@@ -12,7 +12,7 @@ from adaptive_force_control.control import task_space
 from adaptive_force_control.control.controller import q_matrix
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.models.scara import ScaraRobot
-from adaptive_force_control.plants.rigid_plant import state_on_surface
+from adaptive_force_control.plants.plant_interface import state_on_surface
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 
 FD_STEP = 1e-6

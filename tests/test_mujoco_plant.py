@@ -12,7 +12,7 @@ mujoco = pytest.importorskip("mujoco")
 
 from adaptive_force_control.models.payload import Payload  # noqa: E402
 from adaptive_force_control.plants.mujoco_plant import MujocoPlant  # noqa: E402
-from adaptive_force_control.plants.rigid_plant import ContactLostError, PlantFaultError  # noqa: E402
+from adaptive_force_control.plants.plant_interface import ContactLostError, PlantFaultError  # noqa: E402
 
 ROBOTS = Path(pin.__file__).parents[4] / "share" / "example-robot-data" / "robots"
 UR5_URDF = ROBOTS / "ur_description" / "urdf" / "ur5_robot.urdf"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from adaptive_force_control.control import task_space
-from adaptive_force_control.plants import rigid_plant
+from adaptive_force_control.plants import plant_interface, rigid_plant
 
 SAMPLE_TIME = 0.005
 PRELOAD = -10.0  # lambda: negative presses on the surface
@@ -22,7 +22,7 @@ def joint_torque(model, surface, q, task_torque):
 
 def make_plant(model, surface, beta, motion, velocity, elbow, friction, task_torque=(PRELOAD, 0.0), **options):
     """A plant on the surface at r_p = motion, dr_p/dt = velocity, holding J_q^T task_torque."""
-    q, qd = rigid_plant.state_on_surface(model, surface, [motion], [velocity], elbow)
+    q, qd = plant_interface.state_on_surface(model, surface, [motion], [velocity], elbow)
     options.setdefault("sample_time", SAMPLE_TIME)
     options.setdefault("substeps", 2)
     torque = joint_torque(model, surface, q, np.asarray(task_torque, dtype=float))
@@ -188,7 +188,7 @@ def test_static_contact_force_is_the_preload(scara, semicircle, true_beta, elbow
 @pytest.mark.parametrize("friction", [0.0, MU])
 def test_pulling_away_loses_contact(scara, semicircle, true_beta, friction):
     sim = make_plant(scara, semicircle, true_beta, -0.1, 0.0, "up", friction, (5.0, 0.0))
-    with pytest.raises(rigid_plant.ContactLostError):
+    with pytest.raises(plant_interface.ContactLostError):
         sim.step(sim.torque)
     bilateral = make_plant(scara, semicircle, true_beta, -0.1, 0.0, "up", friction, (5.0, 0.0), unilateral=False)
     bilateral.step(bilateral.torque)
@@ -291,12 +291,12 @@ def test_push_beyond_friction_cone_starts_sliding_from_rest(scara, semicircle, t
 def test_leaving_the_surface_range_raises_workspace_error(scara, semicircle, true_beta):
     lower, _ = semicircle.motion_limits()
     sim = make_plant(scara, semicircle, true_beta, -0.25, -0.3, "up", 0.0, (PRELOAD, -2.0))
-    with pytest.raises(rigid_plant.WorkspaceError) as fault:
+    with pytest.raises(plant_interface.WorkspaceError) as fault:
         for _ in range(200):
             sim.step(joint_torque(scara, semicircle, sim.q, np.array([PRELOAD, -2.0])))
     assert 0.0 < fault.value.time < 1.0
     assert motion_state(sim)[0] < lower[0]
-    with pytest.raises(rigid_plant.WorkspaceError):
+    with pytest.raises(plant_interface.WorkspaceError):
         make_plant(scara, semicircle, true_beta, lower[0] - 0.01, 0.0, "up", 0.0)
 
 

@@ -15,7 +15,8 @@ from adaptive_force_control.configuration.robot_builders import (
 )
 from adaptive_force_control.control.task_space import task_kinematics
 from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.plants.rigid_plant import ConstrainedPlant, state_on_surface
+from adaptive_force_control.plants.plant_interface import state_on_surface
+from adaptive_force_control.plants.rigid_plant import ConstrainedPlant
 from adaptive_force_control.sensing.sensor_chain import SensingSettings, SensorChain
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 

@@ -14,7 +14,7 @@ from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.robot_builders import build_model, build_surface, true_parameters
 from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control.property6 import force_coupling_peak
-from adaptive_force_control.plants.rigid_plant import state_on_surface
+from adaptive_force_control.plants.plant_interface import state_on_surface
 
 if TYPE_CHECKING:
     from adaptive_force_control.configuration.scenario import Scenario

@@ -29,7 +29,7 @@ from adaptive_force_control.plants.mujoco_settings import (
     DEFAULT_SOLREFFRICTION,
     DEFAULT_TIMESTEP,
 )
-from adaptive_force_control.plants.rigid_plant import ContactLostError, PlantFaultError, PlantMeasurement
+from adaptive_force_control.plants.plant_interface import ContactLostError, PlantFaultError, PlantMeasurement
 
 #: the arms this plant serves have x = [p; theta] with six entries, one joint each
 JOINT_COUNT = 6

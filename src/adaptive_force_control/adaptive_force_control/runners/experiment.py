@@ -29,7 +29,7 @@ from adaptive_force_control.configuration.simulator_builders import build_sample
 from adaptive_force_control.configuration.trajectory_builders import build_reference_publisher
 from adaptive_force_control.control.loop_outputs import run_series
 from adaptive_force_control.control.task_space import SingularJacobianError
-from adaptive_force_control.plants.rigid_plant import PlantFaultError
+from adaptive_force_control.plants.plant_interface import PlantFaultError
 from adaptive_force_control.runners.lockstep_graph import LockstepGraph, NoCommandError, SimulatorOutputs
 from adaptive_force_control.trajectories.reference_trajectory import NS
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from adaptive_force_control.control.task_space import SingularJacobianError
-from adaptive_force_control.plants.rigid_plant import PlantFaultError
+from adaptive_force_control.plants.plant_interface import PlantFaultError
 from adaptive_force_control.simulation.driver_timing import CommandWatchdog
 from adaptive_force_control.simulation.sensors import SensorSample, SimulatedSensors
 

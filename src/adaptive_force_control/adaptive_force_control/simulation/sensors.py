@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.plants.rigid_plant import PlantMeasurement
+from adaptive_force_control.plants.plant_interface import PlantMeasurement
 from adaptive_force_control.sensing.sensor_chain import SensorChain
 from adaptive_force_control.sensing.sensor_frames import sensor_reading
 from adaptive_force_control.surfaces.surface import ConstraintSurface
