@@ -13,7 +13,8 @@ import pytest
 from adaptive_force_control.models.payload import Payload
 from adaptive_force_control.models.robot_description import read_robot_description
 from adaptive_force_control.models.scara import ScaraRobot
-from adaptive_force_control.models.urdf_robot import KNOWN_REST, JointSpaceDynamics, UrdfRobot
+from adaptive_force_control.models.urdf_dynamics import KNOWN_REST, JointSpaceDynamics
+from adaptive_force_control.models.urdf_robot import UrdfRobot
 
 UR5 = "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
 PANDA = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"

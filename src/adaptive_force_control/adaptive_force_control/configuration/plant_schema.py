@@ -9,8 +9,7 @@ from adaptive_force_control.configuration.checks import check_lengths
 from adaptive_force_control.configuration.parameters import ConfigError, Spec
 from adaptive_force_control.configuration.robot_builders import PARAMETER_SOURCES, PLANT_ENGINES
 from adaptive_force_control.configuration.shared_schema import PAPER_MOTION, SHARED_SCHEMA
-from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.models.scara import ELBOW_BRANCHES
+from adaptive_force_control.models.robot_model import ELBOW_BRANCHES, RobotModel
 from adaptive_force_control.plants.mujoco_settings import (
     DEFAULT_MAX_LOST_CONTACT_STEPS,
     DEFAULT_PROBE_RADIUS,

@@ -15,6 +15,9 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+#: the inverse kinematics' branches of a two-link arm (and the seeds of a URDF arm's elbow)
+ELBOW_BRANCHES = ("up", "down")
+
 
 class RobotModel(ABC):
     """An n-joint rigid robot, eq. (1), with k inertia parameters beta (Property 3)."""

@@ -6,9 +6,7 @@ import math
 
 import numpy as np
 
-from adaptive_force_control.models.robot_model import RobotModel
-
-ELBOW_BRANCHES = ("up", "down")
+from adaptive_force_control.models.robot_model import ELBOW_BRANCHES, RobotModel
 
 
 class ScaraRobot(RobotModel):
