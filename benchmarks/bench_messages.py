@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from adaptive_force_control_ros.mcap_checkpoint_writer import CheckpointingMcapWriter
-from adaptive_force_control_ros.node_runtime import clock_ns
+from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter
+from adaptive_force_control_ros.nodes.node_runtime import clock_ns
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock

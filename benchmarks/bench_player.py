@@ -33,10 +33,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "src" / "adaptive_force_control"), str(ROOT / "src" / "adaptive_force_control_ros")]
 
 import rclpy  # noqa: E402
-from adaptive_force_control_ros.interface import LOOP_QOS, to_stamp  # noqa: E402
-from adaptive_force_control_ros.mcap_checkpoint_writer import CheckpointingMcapWriter  # noqa: E402
-from adaptive_force_control_ros.message_definitions import full_message_definition  # noqa: E402
-from adaptive_force_control_ros.recorder_node import offered_qos_profiles_yaml  # noqa: E402
+from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter  # noqa: E402
+from adaptive_force_control_ros.bags.message_definitions import full_message_definition  # noqa: E402
+from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml  # noqa: E402
+from adaptive_force_control_ros.interface.messages import LOOP_QOS, to_stamp  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from rclpy.context import Context  # noqa: E402
@@ -131,7 +131,7 @@ def environment() -> dict[str, str]:
 
 
 def player(bag: Path, args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    command = [sys.executable, "-m", "adaptive_force_control_ros.player_node", str(bag), *args]
+    command = [sys.executable, "-m", "adaptive_force_control_ros.replay.player_node", str(bag), *args]
     return subprocess.Popen(command, env=env, stdout=log.open("w"), stderr=subprocess.STDOUT)
 
 
@@ -163,7 +163,7 @@ def into_recorder(bag: Path, out: Path, log: Path) -> dict[str, int]:
     command = [
         sys.executable,
         "-m",
-        "adaptive_force_control_ros.recorder_node",
+        "adaptive_force_control_ros.bags.recorder_node",
         "--ros-args",
         "-p",
         f"output:={recorded}",

@@ -73,8 +73,8 @@ from adaptive_force_control.configuration.controller_builders import build_contr
 from adaptive_force_control.configuration.controller_schema import CONTROLLER_NODE_SCHEMA
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, validate_node
 from adaptive_force_control.configuration.parameters import ConfigError
-from adaptive_force_control_ros.bag_parameters import parameter_file_text
-from adaptive_force_control_ros.bag_rerun import controller_parameters, parse_settings
+from adaptive_force_control_ros.bags.bag_parameters import parameter_file_text
+from adaptive_force_control_ros.analysis.bag_rerun import controller_parameters, parse_settings
 bag, target, scenario, *sets = sys.argv[1:]
 try:
     parameters, source = controller_parameters(Path(bag), "/adaptive_controller", Path(scenario) if scenario else None)
@@ -116,8 +116,8 @@ set -e
 stop_all
 trap - INT TERM
 [ "$player_code" -eq 0 ] || { echo "error: the player exited with status $player_code (see $out/logs)" >&2; exit 1; }
-"$PY" -m adaptive_force_control_ros.command_comparison "$bag" "$out/run.mcap" --out "$out"
-analysis=("$PY" -m adaptive_force_control_ros.bag_analysis "$out/run.mcap" --out "$out")
+"$PY" -m adaptive_force_control_ros.analysis.command_comparison "$bag" "$out/run.mcap" --out "$out"
+analysis=("$PY" -m adaptive_force_control_ros.analysis.analyze_bag "$out/run.mcap" --out "$out")
 $figures || analysis+=(--no-figures)
 "${analysis[@]}"
 echo "results in $out"

@@ -323,7 +323,7 @@ esac
 stop_all
 
 echo "analysing $out/run.mcap (from the bag alone) ..."
-analysis=("$PY" -m adaptive_force_control_ros.bag_analysis "$out/run.mcap" --out "$out" --duration "$planned"
+analysis=("$PY" -m adaptive_force_control_ros.analysis.analyze_bag "$out/run.mcap" --out "$out" --duration "$planned"
   --scenario "$scenario")
 $figures || analysis+=(--no-figures)
 "${analysis[@]}"

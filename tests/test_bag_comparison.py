@@ -15,9 +15,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from adaptive_force_control_ros.bag_analysis import main
-from adaptive_force_control_ros.bag_comparison import default_labels
-from adaptive_force_control_ros.bag_parameters import PARAMETERS_RECORD, parameters_metadata
+from adaptive_force_control_ros.analysis.analyze_bag import main
+from adaptive_force_control_ros.analysis.bag_comparison import default_labels
+from adaptive_force_control_ros.bags.bag_parameters import PARAMETERS_RECORD, parameters_metadata
 from bag_files import copy_bag
 from ros_processes import ROOT, isolated_env, run_sh
 
@@ -68,7 +68,7 @@ def bags(tmp_path_factory) -> dict[str, Path]:
 def analyze_bag(*args: object) -> subprocess.CompletedProcess:
     """analyze_bag as a user runs it: its own process."""
     return subprocess.run(
-        [sys.executable, "-m", "adaptive_force_control_ros.bag_analysis", *map(str, args)],
+        [sys.executable, "-m", "adaptive_force_control_ros.analysis.analyze_bag", *map(str, args)],
         env=isolated_env(),
         capture_output=True,
         text=True,

@@ -28,7 +28,7 @@ SAMPLES = 401  # 2 s at 5 ms, t = 0 included
 
 def analyze_bag(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "adaptive_force_control_ros.bag_analysis", *args],
+        [sys.executable, "-m", "adaptive_force_control_ros.analysis.analyze_bag", *args],
         cwd=ROOT,
         env=isolated_env(),
         capture_output=True,
@@ -207,14 +207,14 @@ def test_a_run_played_into_a_second_recorder_gives_the_same_bag_and_the_same_met
     )
     second = tmp_path / "second.mcap"
     recorder = start_module(
-        "adaptive_force_control_ros.recorder_node",
+        "adaptive_force_control_ros.bags.recorder_node",
         ["--ros-args", "-p", f"output:={second}", "-p", "use_sim_time:=true"],
         env,
         tmp_path / "recorder.log",
     )
     try:
         player = start_module(
-            "adaptive_force_control_ros.player_node",
+            "adaptive_force_control_ros.replay.player_node",
             [str(recorded), "--rate", "5", "--wait-for-subscribers", "1", "--topics", *played],
             env,
             tmp_path / "player.log",

@@ -7,7 +7,7 @@ import math
 import random
 
 import rclpy
-from adaptive_force_control_ros.ros_parameters import declare_and_validate
+from adaptive_force_control_ros.nodes.ros_parameters import declare_and_validate
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter

@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 
 import pytest
-from adaptive_force_control_ros.bag_analysis import series_from_bag
-from adaptive_force_control_ros.bag_parameters import recorded_parameters
+from adaptive_force_control_ros.analysis.bag_analysis import series_from_bag
+from adaptive_force_control_ros.bags.bag_parameters import recorded_parameters
 from ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 from rosbags.highlevel import AnyReader
 from stack_comparison import BASELINE, LOOP_TOPICS, assert_run_matches_in_process, assert_series_match
@@ -18,7 +18,7 @@ from stack_comparison import BASELINE, LOOP_TOPICS, assert_run_matches_in_proces
 from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.runners.experiment import run
 
-COMPOSED = "adaptive_force_control_ros.composed"
+COMPOSED = "adaptive_force_control_ros.nodes.composed"
 
 
 @pytest.fixture(scope="module")

@@ -70,10 +70,10 @@ def start_stack(
     overrides.write_text(json.dumps({"plant_sim": {"ros__parameters": plant}}))
     processes = {
         "trajectory": start_module(
-            "adaptive_force_control_ros.trajectory_node", [*PARAMS, *sim], env, tmp_path / "trajectory.log"
+            "adaptive_force_control_ros.nodes.trajectory_node", [*PARAMS, *sim], env, tmp_path / "trajectory.log"
         ),
         "controller": start_module(
-            "adaptive_force_control_ros.controller_node",
+            "adaptive_force_control_ros.nodes.controller_node",
             [*PARAMS, *sim, *controller_args],
             env,
             tmp_path / "controller.log",
@@ -82,7 +82,7 @@ def start_stack(
     if before_plant is not None:
         before_plant()
     processes["plant"] = start_module(
-        "adaptive_force_control_ros.plant_sim_node",
+        "adaptive_force_control_ros.nodes.plant_sim_node",
         [
             *PARAMS,
             "--params-file",

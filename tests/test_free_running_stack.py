@@ -153,13 +153,13 @@ def test_a_missing_input_stops_the_commands_and_the_diagnostics_name_it(tmp_path
     params = ["--ros-args", "--params-file", str(BASELINE)]
     processes = {
         "adaptive_controller": start_module(
-            "adaptive_force_control_ros.controller_node", params, env, tmp_path / "controller.log"
+            "adaptive_force_control_ros.nodes.controller_node", params, env, tmp_path / "controller.log"
         )
     }
     readers = 2  # the controller and this probe
     if missing != "reference":
         processes["trajectory"] = start_module(
-            "adaptive_force_control_ros.trajectory_node", params, env, tmp_path / "trajectory.log"
+            "adaptive_force_control_ros.nodes.trajectory_node", params, env, tmp_path / "trajectory.log"
         )
         readers += 1
     plant_args = [*params, "-p", "mode:=free_running", "-p", f"required_state_subscribers:={readers}"]
@@ -175,7 +175,7 @@ def test_a_missing_input_stops_the_commands_and_the_diagnostics_name_it(tmp_path
             "the controller (and trajectory) in the graph",
         )
         processes["plant_sim"] = start_module(
-            "adaptive_force_control_ros.plant_sim_node", plant_args, env, tmp_path / "plant.log"
+            "adaptive_force_control_ros.nodes.plant_sim_node", plant_args, env, tmp_path / "plant.log"
         )
         topic = {"wrench": "/ft_sensor/wrench", "reference": "/reference"}[missing]
 

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from adaptive_force_control_ros.mcap_checkpoint_writer import MCAP0_MAGIC, CheckpointingMcapWriter
-from adaptive_force_control_ros.message_definitions import (
+from adaptive_force_control_ros.bags.mcap_checkpoint_writer import MCAP0_MAGIC, CheckpointingMcapWriter
+from adaptive_force_control_ros.bags.message_definitions import (
     DEFINITION_SEPARATOR,
     MessageDefinitionNotFound,
     field_dependencies,
@@ -249,8 +249,8 @@ CHILD_WRITER = textwrap.dedent(
     """
     import sys, time
     from rosbags.typesys import Stores, get_typestore
-    from adaptive_force_control_ros.mcap_checkpoint_writer import CheckpointingMcapWriter
-    from adaptive_force_control_ros.message_definitions import full_message_definition
+    from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter
+    from adaptive_force_control_ros.bags.message_definitions import full_message_definition
 
     store = get_typestore(Stores.ROS2_JAZZY)
     text_type = "std_msgs/msg/String"

@@ -65,8 +65,8 @@ def test_a_sweep_cell_computes_in_the_control_loop(computed):
 def test_the_lockstep_graph_computes_in_the_same_loop_as_the_in_process_run(computed, monkeypatch):
     """The composed lockstep graph (plant, trajectory, controller nodes in this process) gives the
     in-process run's commands, computed by ControlLoop."""
-    from adaptive_force_control_ros.composed import NODES
-    from adaptive_force_control_ros.node_runtime import run_nodes
+    from adaptive_force_control_ros.nodes.composed import NODES
+    from adaptive_force_control_ros.nodes.node_runtime import run_nodes
 
     expected = run(short_baseline()).series["torque"]
     computed.clear()

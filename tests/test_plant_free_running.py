@@ -164,7 +164,7 @@ def free_running_plant(
     arguments += ["-p", f"stats_output:={tmp_path / 'stats.json'}", "-p", "driver.physics_rate:=1000.0"]
     for override in overrides:
         arguments += ["-p", override]
-    plant = start_module("adaptive_force_control_ros.plant_sim_node", arguments, env, log)
+    plant = start_module("adaptive_force_control_ros.nodes.plant_sim_node", arguments, env, log)
     probe = None
     try:
         probe = Probe(int(env["ROS_DOMAIN_ID"]))
@@ -362,7 +362,7 @@ def test_bad_driver_parameter_ends_the_node_naming_the_key(tmp_path):
     log = tmp_path / "plant_sim.log"
     arguments = ["--ros-args", "--params-file", str(BASELINE), "-p", "mode:=free_running"]
     plant = start_module(
-        "adaptive_force_control_ros.plant_sim_node",
+        "adaptive_force_control_ros.nodes.plant_sim_node",
         [*arguments, "-p", "driver.joint_state_jitter:=0.003"],
         isolated_env(),
         log,

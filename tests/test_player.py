@@ -22,11 +22,10 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from adaptive_force_control_ros.bag_reading import BagError, BagMessage, open_bag
-from adaptive_force_control_ros.mcap_checkpoint_writer import CheckpointingMcapWriter
-from adaptive_force_control_ros.message_definitions import full_message_definition
-from adaptive_force_control_ros.playback_timing import ClockTick, PlaybackClock, with_clock_ticks
-from adaptive_force_control_ros.recorded_qos import (
+from adaptive_force_control_ros.bags.bag_reading import BagError, BagMessage, open_bag
+from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter
+from adaptive_force_control_ros.bags.message_definitions import full_message_definition
+from adaptive_force_control_ros.bags.recorded_qos import (
     DEFAULT_OFFER,
     INFINITE_NS,
     PLAYBACK_DEPTH,
@@ -34,7 +33,8 @@ from adaptive_force_control_ros.recorded_qos import (
     parse_offered_qos_profiles,
     playback_qos,
 )
-from adaptive_force_control_ros.recorder_node import offered_qos_profiles_yaml
+from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml
+from adaptive_force_control_ros.replay.playback_timing import ClockTick, PlaybackClock, with_clock_ticks
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from mcap.reader import make_reader
@@ -50,8 +50,8 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-PLAYER = "adaptive_force_control_ros.player_node"
-RECORDER = "adaptive_force_control_ros.recorder_node"
+PLAYER = "adaptive_force_control_ros.replay.player_node"
+RECORDER = "adaptive_force_control_ros.bags.recorder_node"
 RELIABLE = QoSProfile(depth=1000)
 LATCHED = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 BEST_EFFORT = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.BEST_EFFORT)

@@ -20,8 +20,8 @@ from typing import Any
 
 import pytest
 import rclpy
-from adaptive_force_control_ros.bag_parameters import parameter_file_text, recorded_parameters
-from adaptive_force_control_ros.recorder_node import offered_qos_profiles_yaml
+from adaptive_force_control_ros.bags.bag_parameters import parameter_file_text, recorded_parameters
+from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -52,7 +52,7 @@ def domain_id(monkeypatch: pytest.MonkeyPatch) -> int:
 
 def recorder_command(output: Path | None, *parameters: str) -> list[str]:
     """The command line that runs the recorder module with ``output`` and extra ``name:=value`` parameters."""
-    arguments = [sys.executable, "-m", "adaptive_force_control_ros.recorder_node", "--ros-args"]
+    arguments = [sys.executable, "-m", "adaptive_force_control_ros.bags.recorder_node", "--ros-args"]
     for parameter in ([f"output:={output}"] if output is not None else []) + list(parameters):
         arguments += ["-p", parameter]
     return arguments

@@ -126,7 +126,7 @@ def test_tare_service_zeroes_the_reading_at_that_moment_and_names_the_load(tmp_p
     params_file = tmp_path / "tare.yaml"  # (a node's own section outranks a -p override: a file of its own)
     params_file.write_text(yaml.safe_dump({"plant_sim": {"ros__parameters": {**plant_params, "stop_time": 0.2}}}))
     args = ["--ros-args", "--params-file", str(params_file)]
-    simulator = start_module("adaptive_force_control_ros.plant_sim_node", args, env, tmp_path / "plant.log")
+    simulator = start_module("adaptive_force_control_ros.nodes.plant_sim_node", args, env, tmp_path / "plant.log")
     probe = TareProbe(int(env["ROS_DOMAIN_ID"]), loaded.applied_torque)
     try:
         probe.spin_until(lambda: len(probe.states) >= 10, "ten joint states")

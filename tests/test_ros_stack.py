@@ -146,12 +146,14 @@ def test_stand_in_driver_drives_the_unchanged_controller_to_the_same_result(tmp_
     scenario = str(BASELINE)
     params = ["--ros-args", "--params-file", scenario, "-p", "use_sim_time:=true"]
     controller = start_module(
-        "adaptive_force_control_ros.controller_node",
+        "adaptive_force_control_ros.nodes.controller_node",
         [*params, "-p", "sensor.frame_id:=ft_link", "-p", "sensor.mounting_angle:=1.5707963267948966"],
         env,
         tmp_path / "controller.log",
     )
-    trajectory = start_module("adaptive_force_control_ros.trajectory_node", params, env, tmp_path / "trajectory.log")
+    trajectory = start_module(
+        "adaptive_force_control_ros.nodes.trajectory_node", params, env, tmp_path / "trajectory.log"
+    )
     driver_output = tmp_path / "driver.npz"
     driver = subprocess.Popen(
         [sys.executable, str(ROOT / "tests" / "standin_driver.py"), scenario, "3.0", str(driver_output)],
@@ -261,7 +263,7 @@ class NoRos(importlib.abc.MetaPathFinder):
 sys.meta_path.insert(0, NoRos())
 from pathlib import Path
 from rosbags.highlevel import AnyReader
-from adaptive_force_control_ros.bag_analysis import series_from_bag
+from adaptive_force_control_ros.analysis.bag_analysis import series_from_bag
 
 bag = Path(sys.argv[1])
 with AnyReader([bag]) as reader:

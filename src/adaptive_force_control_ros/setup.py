@@ -19,13 +19,13 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            f"plant_sim = {PACKAGE}.plant_sim_node:main",
-            f"trajectory = {PACKAGE}.trajectory_node:main",
-            f"adaptive_controller = {PACKAGE}.controller_node:main",
-            f"recorder = {PACKAGE}.recorder_node:main",
-            f"composed_stack = {PACKAGE}.composed:main",
-            f"player = {PACKAGE}.player_node:main",
-            f"analyze_bag = {PACKAGE}.bag_analysis:main",
+            f"plant_sim = {PACKAGE}.nodes.plant_sim_node:main",
+            f"trajectory = {PACKAGE}.nodes.trajectory_node:main",
+            f"adaptive_controller = {PACKAGE}.nodes.controller_node:main",
+            f"recorder = {PACKAGE}.bags.recorder_node:main",
+            f"composed_stack = {PACKAGE}.nodes.composed:main",
+            f"player = {PACKAGE}.replay.player_node:main",
+            f"analyze_bag = {PACKAGE}.analysis.analyze_bag:main",
         ],
     },
 )

@@ -23,12 +23,11 @@ from std_srvs.srv import Trigger
 
 from adaptive_force_control.configuration.nodes import PLANT_NODE
 from adaptive_force_control.configuration.plant_schema import PLANT_NODE_SCHEMA
-
-from .free_running_driver import FreeRunningDriver
-from .node_runtime import StoppableNode, run_node
-from .ros_parameters import declare_and_validate
-from .sampled_driver import SampledDriver
-from .simulator_driver import SimulatorDriver
+from adaptive_force_control_ros.nodes.free_running_driver import FreeRunningDriver
+from adaptive_force_control_ros.nodes.node_runtime import StoppableNode, run_node
+from adaptive_force_control_ros.nodes.ros_parameters import declare_and_validate
+from adaptive_force_control_ros.nodes.sampled_driver import SampledDriver
+from adaptive_force_control_ros.nodes.simulator_driver import SimulatorDriver
 
 #: the force sensor's tare (std_srvs/Trigger; relative name)
 TARE_SERVICE = "~/tare_wrench"

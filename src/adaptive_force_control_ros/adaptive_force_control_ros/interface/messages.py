@@ -20,17 +20,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from adaptive_force_control.trajectories.reference_trajectory import SampledTrajectory
-
-from .reference_conversion import stamp_ns
-from .topic_names import (  # noqa: F401 - the contract's names, used through this module by the nodes
-    CLOCK_TOPIC,
-    COMMAND_TOPIC,
-    ESTIMATES_TOPIC,
-    JOINT_STATES_TOPIC,
-    REFERENCE_TOPIC,
-    SIGNALS_TOPIC,
-    WRENCH_TOPIC,
-)
+from adaptive_force_control_ros.interface.message_values import stamp_ns
 
 #: every topic of the loop: reliable, deep enough that a lockstep burst is never dropped
 LOOP_QOS = QoSProfile(

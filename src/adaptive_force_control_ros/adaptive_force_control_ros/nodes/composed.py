@@ -25,13 +25,12 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, PLANT_NODE, TRAJECTORY_NODE
-
-from .controller_node import ControllerNode
-from .node_runtime import run_nodes
-from .plant_sim_node import PlantSimNode
-from .recorder_node import NODE_NAME as RECORDER_NODE
-from .recorder_node import RecorderNode
-from .trajectory_node import TrajectoryNode
+from adaptive_force_control_ros.bags.recorder_node import NODE_NAME as RECORDER_NODE
+from adaptive_force_control_ros.bags.recorder_node import RecorderNode
+from adaptive_force_control_ros.nodes.controller_node import ControllerNode
+from adaptive_force_control_ros.nodes.node_runtime import run_nodes
+from adaptive_force_control_ros.nodes.plant_sim_node import PlantSimNode
+from adaptive_force_control_ros.nodes.trajectory_node import TrajectoryNode
 
 #: every node that can be composed, in the order of creation
 NODES: dict[str, Callable[[], Node]] = {

@@ -3,7 +3,7 @@
 The commanded torque of each computed sample is the ``torque.*`` of the controller's
 ~/signals (the /effort_controller/commands message has no stamp); the estimates are
 ~/estimates. Used by the offline re-run and by the live replay into a controller node
-(``python -m adaptive_force_control_ros.command_comparison ORIGINAL NEW --out DIR``).
+(``python -m adaptive_force_control_ros.analysis.command_comparison ORIGINAL NEW --out DIR``).
 """
 
 from __future__ import annotations
@@ -18,10 +18,11 @@ import numpy as np
 from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
 from adaptive_force_control.control.loop_outputs import series_columns
 from adaptive_force_control.trajectories.reference_trajectory import NS
-
-from .reference_conversion import stamp_ns
+from adaptive_force_control_ros.interface.message_values import stamp_ns
+from adaptive_force_control_ros.interface.topic_names import ESTIMATES_TOPIC, SIGNALS_TOPIC, node_topic
 
 
 @dataclass
@@ -32,10 +33,9 @@ class Samples:
     estimates: dict[int, np.ndarray] = field(default_factory=dict)
 
 
-def commanded_samples(bag: Path, controller: str = "/adaptive_controller") -> Samples:
+def commanded_samples(bag: Path, controller: str = f"/{CONTROLLER_NODE}") -> Samples:
     """The torque (``torque.*`` of ~/signals: what was commanded) and the estimates of each computed sample."""
-    node = "/" + controller.lstrip("/")
-    signals_topic, estimates_topic = f"{node}/signals", f"{node}/estimates"
+    signals_topic, estimates_topic = node_topic(controller, SIGNALS_TOPIC), node_topic(controller, ESTIMATES_TOPIC)
     samples = Samples()
     columns: list[int] | None = None
     for message in read_ros2_messages(str(bag), topics=[signals_topic, estimates_topic]):
@@ -90,9 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("original", type=Path, help="the recorded run's .mcap")
     parser.add_argument("new", type=Path, help="the .mcap of the same inputs through a (possibly changed) controller")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
-    parser.add_argument(
-        "--controller", default="/adaptive_controller", help="the controller node (default %(default)s)"
-    )
+    parser.add_argument("--controller", default=f"/{CONTROLLER_NODE}", help="the controller node (default %(default)s)")
     args = parser.parse_args(argv)
     missing = [str(path) for path in (args.original, args.new) if not path.is_file()]
     if missing:

@@ -12,7 +12,6 @@ before the start have negative time_from_start).
 from __future__ import annotations
 
 import math
-import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -27,10 +26,10 @@ from adaptive_force_control.control.input_validation import (
     check_stamp,
     latest_known_ns,
 )
-
-from . import interface
-from .node_runtime import StoppableNode, clock_ns, run_node
-from .ros_parameters import declare, declare_and_validate
+from adaptive_force_control_ros.interface import messages, topic_names
+from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
+from adaptive_force_control_ros.nodes.node_runtime import StoppableNode, clock_ns, run_node
+from adaptive_force_control_ros.nodes.ros_parameters import declare, declare_and_validate
 
 #: the node needs only the newest state's stamp
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE)
@@ -45,35 +44,33 @@ class TrajectoryNode(StoppableNode):
         params = declare_and_validate(self, TRAJECTORY_NODE, {**SHARED_SCHEMA, **trajectory_schema(shared)})
         self.params = params
         self.references = build_reference_publisher(params)
-        self.publisher = self.create_publisher(interface.JointTrajectory, interface.REFERENCE_TOPIC, interface.LOOP_QOS)
-        self.reference_out = interface.ReferenceOut(
+        self.publisher = self.create_publisher(messages.JointTrajectory, topic_names.REFERENCE_TOPIC, messages.LOOP_QOS)
+        self.reference_out = messages.ReferenceOut(
             params["task.constraint_coordinates"], params["task.motion_coordinates"]
         )
-        self.create_subscription(interface.JointState, interface.JOINT_STATES_TOPIC, self.on_joint_state, STATE_QOS)
+        self.create_subscription(messages.JointState, topic_names.JOINT_STATES_TOPIC, self.on_joint_state, STATE_QOS)
         self.waiting_logged = False
         lead = params["max_stamp_lead"]
         self.stamp_limits = InputLimits(math.inf, math.inf, math.inf, max_stamp_lead=lead, max_stamp_age=0.0)
         self.rejected = 0
-        self.last_warning = -math.inf
+        self.warnings = LogThrottle(WARNING_PERIOD)
         # wall-clock timer: publishes what is due once /reference has its subscribers
         self.create_timer(0.02, self.publish_due, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f"waiting for the first {interface.JOINT_STATES_TOPIC} message: the motion starts "
+            f"waiting for the first {topic_names.JOINT_STATES_TOPIC} message: the motion starts "
             f"{params['start_delay']} s after its stamp"
         )
 
-    def on_joint_state(self, msg: interface.JointState) -> None:
+    def on_joint_state(self, msg: messages.JointState) -> None:
         """Only the stamp is used: one far ahead of the node's clock is refused (it would carry the
         reference away from the robot's time)."""
-        stamp = interface.from_stamp(msg.header.stamp)
+        stamp = messages.from_stamp(msg.header.stamp)
         try:
             now = latest_known_ns(clock_ns(self.get_clock()), self.references.newest_ns)
             check_stamp(stamp, now, self.stamp_limits, "joint state")
         except RejectedInputError as error:
             self.rejected += 1
-            now = time.monotonic()
-            if now - self.last_warning >= WARNING_PERIOD:
-                self.last_warning = now
+            if self.warnings.allow():
                 self.get_logger().warning(f"ignored a joint state ({self.rejected} in all): {error.reason}")
             return
         if self.references.observe(stamp):
@@ -91,7 +88,7 @@ class TrajectoryNode(StoppableNode):
             if not self.waiting_logged:
                 self.waiting_logged = True
                 self.get_logger().info(
-                    f"waiting for {self.params['required_subscribers']} subscriber(s) on {interface.REFERENCE_TOPIC}"
+                    f"waiting for {self.params['required_subscribers']} subscriber(s) on {topic_names.REFERENCE_TOPIC}"
                 )
             return
         self.publisher.publish(self.reference_out.message(self.references.next_horizon()))

@@ -39,11 +39,15 @@ from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, validate
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.control.control_loop import ControlLoop, InputTopics
-
-from .bag_parameters import node_parameters
-from .command_comparison import Samples, commanded_samples, compare
-from .reference_conversion import joint_state_input, reference_from_message, wrench_input
-from .topic_names import JOINT_STATES_TOPIC, PARAMETER_EVENTS_TOPIC, REFERENCE_TOPIC, WRENCH_TOPIC
+from adaptive_force_control_ros.analysis.command_comparison import Samples, commanded_samples, compare
+from adaptive_force_control_ros.bags.bag_parameters import node_parameters
+from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_message, wrench_input
+from adaptive_force_control_ros.interface.topic_names import (
+    JOINT_STATES_TOPIC,
+    PARAMETER_EVENTS_TOPIC,
+    REFERENCE_TOPIC,
+    WRENCH_TOPIC,
+)
 
 TOPICS = InputTopics(JOINT_STATES_TOPIC, WRENCH_TOPIC, REFERENCE_TOPIC)
 #: ns of the bag's clock between two watchdog checks (the node's WATCHDOG_PERIOD)
@@ -121,7 +125,7 @@ def parse_settings(settings: list[str]) -> dict[str, Any]:
 
 
 def rerun(
-    bag: Path, parameters: dict[str, Any], fixed: set[str], controller: str = "/adaptive_controller"
+    bag: Path, parameters: dict[str, Any], fixed: set[str], controller: str = f"/{CONTROLLER_NODE}"
 ) -> RerunResult:
     """Feed the bag's inputs to a fresh ControlLoop; collect what it commands at each computed sample."""
     params = validate_node(CONTROLLER_NODE, parameters, CONTROLLER_NODE_SCHEMA)

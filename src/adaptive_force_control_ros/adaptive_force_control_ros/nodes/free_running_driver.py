@@ -23,11 +23,10 @@ from rclpy.clock import Clock, ClockType
 from adaptive_force_control.configuration.simulator_builders import build_free_running_simulator
 from adaptive_force_control.simulation.free_running_simulator import COMMAND_GRID, TickSample
 from adaptive_force_control.simulation.sensors import true_task_values
-
-from . import interface
-from .log_throttle import LogThrottle
-from .node_runtime import StoppableNode
-from .simulator_driver import (
+from adaptive_force_control_ros.interface import messages, topic_names
+from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
+from adaptive_force_control_ros.nodes.node_runtime import StoppableNode
+from adaptive_force_control_ros.nodes.simulator_driver import (
     PLANT_STOPPED,
     WARNING_PERIOD,
     CommandChecks,
@@ -38,8 +37,6 @@ from .simulator_driver import (
 
 #: the ticks start this fraction of a tick before their timer (1 / margin)
 TIMER_PHASE_MARGIN = 10
-#: the plant's true task coordinates, normal force and applied torque (relative name)
-GROUND_TRUTH_TOPIC = "~/ground_truth"
 
 
 class FreeRunningDriver:
@@ -60,18 +57,18 @@ class FreeRunningDriver:
             *(f"normal_force.{name}" for name in params["task.constraint_coordinates"]),
             *(f"torque.{joint}" for joint in params["joints"]),
         ]
-        qos = interface.LOOP_QOS
+        qos = messages.LOOP_QOS
         self.clock_pub = (
-            node.create_publisher(interface.Clock, interface.CLOCK_TOPIC, qos)
+            node.create_publisher(messages.Clock, topic_names.CLOCK_TOPIC, qos)
             if params["driver.publish_clock"]
             else None
         )
         self.outputs = SensorOutputs(node, params)
-        self.truth_pub = node.create_publisher(interface.JointState, GROUND_TRUTH_TOPIC, qos)
-        self.clock_out = interface.ClockOut()
-        self.truth_out = interface.NamedValuesOut(truth_names)
+        self.truth_pub = node.create_publisher(messages.JointState, topic_names.GROUND_TRUTH_TOPIC, qos)
+        self.clock_out = messages.ClockOut()
+        self.truth_out = messages.NamedValuesOut(truth_names)
         self.command_sub = node.create_subscription(
-            interface.Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, qos
+            messages.Float64MultiArray, topic_names.COMMAND_TOPIC, self.on_command, qos
         )
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.started_wall = time.monotonic_ns()
@@ -142,7 +139,7 @@ class FreeRunningDriver:
         self.logger.info(f"driver niceness {niceness} (driver.nice = {change})")
 
     # ----------------------------------------------------------------------- the loop
-    def on_command(self, msg: interface.Float64MultiArray) -> None:
+    def on_command(self, msg: messages.Float64MultiArray) -> None:
         """A command, applied from the first plant sample at or after now; a malformed one is refused
         (counted and logged; the robot goes on with what it applies), as a driver's safety layer does."""
         now = time.monotonic_ns()
@@ -185,7 +182,7 @@ class FreeRunningDriver:
     def take_commands(self) -> None:
         """Commands waiting in the subscription, taken here rather than behind queued timer events."""
         with self.command_sub.handle:
-            while (taken := self.command_sub.handle.take_message(interface.Float64MultiArray, False)) is not None:
+            while (taken := self.command_sub.handle.take_message(messages.Float64MultiArray, False)) is not None:
                 self.on_command(taken[0])
 
     def note_skipped(self, skipped: int) -> None:

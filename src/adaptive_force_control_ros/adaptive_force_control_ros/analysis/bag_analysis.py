@@ -11,14 +11,13 @@ with the plant's true beta and mu (a scenario file, else the plant simulator's p
 recorded in the bag) the final estimates' errors. What a bag does not allow (a robot's has
 no ground truth) is listed with the reason under ``not_made``.
 
-Two or more bags are each analysed into their own folder and compared (``bag_comparison``).
+Two or more bags are each analysed into their own folder and compared (``bag_comparison``);
+the command line is ``analyze_bag``.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -29,12 +28,20 @@ from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.metrics import compute_metrics, error_metrics, estimate_errors
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
+from adaptive_force_control.configuration.nodes import CONTROLLER_NODE, PLANT_NODE
 from adaptive_force_control.control.loop_outputs import run_series, series_columns, series_joints
 from adaptive_force_control.trajectories.reference_trajectory import NS, ReferenceBuffer
-
-from .bag_comparison import check_labels, default_labels, write_comparison
-from .bag_parameters import node_parameters
-from .reference_conversion import reference_from_message, stamp_ns
+from adaptive_force_control_ros.bags.bag_parameters import node_parameters
+from adaptive_force_control_ros.interface.message_values import reference_from_message, stamp_ns
+from adaptive_force_control_ros.interface.topic_names import (
+    ESTIMATES_TOPIC,
+    GROUND_TRUTH_TOPIC,
+    JOINT_STATES_TOPIC,
+    REFERENCE_TOPIC,
+    ROSOUT_TOPIC,
+    SIGNALS_TOPIC,
+    node_topic,
+)
 
 #: rcl_interfaces/msg/Log levels at or above which a plant log line explains an early end
 _ERROR_LEVEL = 40
@@ -58,7 +65,7 @@ class BagContents:
         self.signal_names: list[str] = []
         self.plant_errors: list[str] = []
         self.topic_counts: dict[str, int] = {}
-        signals_topic, estimates_topic = f"{controller}/signals", f"{controller}/estimates"
+        signals_topic, estimates_topic = node_topic(controller, SIGNALS_TOPIC), node_topic(controller, ESTIMATES_TOPIC)
         for message in read_ros2_messages(str(path)):
             topic = message.channel.topic
             self.topic_counts[topic] = self.topic_counts.get(topic, 0) + 1
@@ -69,19 +76,19 @@ class BagContents:
             elif topic == estimates_topic:
                 self.estimate_names = list(msg.name)
                 self.estimates[_stamp_ns(msg)] = list(msg.position)
-            elif topic == "/joint_states":
+            elif topic == JOINT_STATES_TOPIC:
                 self.states[_stamp_ns(msg)] = (list(msg.name), list(msg.position), list(msg.velocity))
-            elif topic == "/reference":
+            elif topic == REFERENCE_TOPIC:
                 self.references.append(msg)
-            elif topic == f"/{plant.lstrip('/')}/ground_truth":
+            elif topic == node_topic(plant, GROUND_TRUTH_TOPIC):
                 self.ground_truth_names = list(msg.name)
                 self.ground_truth[_stamp_ns(msg)] = list(msg.position)
-            elif topic == "/rosout" and msg.name == plant.lstrip("/") and msg.level >= _ERROR_LEVEL:
+            elif topic == ROSOUT_TOPIC and msg.name == plant.lstrip("/") and msg.level >= _ERROR_LEVEL:
                 self.plant_errors.append(msg.msg)
 
 
 def series_from_bag(
-    path: Path, controller: str = "/adaptive_controller", plant: str = "plant_sim"
+    path: Path, controller: str = f"/{CONTROLLER_NODE}", plant: str = PLANT_NODE
 ) -> tuple[dict[str, np.ndarray], BagContents]:
     """The run's time series, one row per sample the controller computed from the motion's start on."""
     try:
@@ -202,7 +209,7 @@ def truth_from_scenario(path: Path) -> PlantTruth:
     return PlantTruth(plant_true_parameters(plant), list(plant["friction"]), f"scenario {path}")
 
 
-def truth_from_bag(bag: Path, plant: str = "plant_sim") -> PlantTruth | None:
+def truth_from_bag(bag: Path, plant: str = PLANT_NODE) -> PlantTruth | None:
     """The true beta and mu from the plant simulator's parameters recorded in the bag, or None."""
     recorded = node_parameters(bag, plant) or {}
     if "parameters" not in recorded or "friction" not in recorded:
@@ -226,7 +233,7 @@ def _why_no_true_errors(contents: BagContents, plant: str) -> str:
 
 
 def not_made(
-    contents: BagContents, truth: PlantTruth | None, true_errors_made: bool, plant: str = "plant_sim"
+    contents: BagContents, truth: PlantTruth | None, true_errors_made: bool, plant: str = PLANT_NODE
 ) -> list[dict[str, str]]:
     """What the analysis could not make from this bag, each with the reason."""
     items = []
@@ -300,108 +307,3 @@ def analyse(
             true_friction=truth.friction if truth else None,
         )
     return Analysis(metrics, series)
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="analyze_bag",
-        description="Metrics and figures of recorded runs, computed from their MCAP files alone. One bag: its "
-        "analysis. Two or more: each one's analysis in OUT/<label>/, and their comparison in OUT.",
-    )
-    parser.add_argument("bags", type=Path, nargs="+", metavar="bag", help="a run's .mcap file")
-    parser.add_argument(
-        "--out", type=Path, default=None, help="output folder (one bag: default the bag's folder; required to compare)"
-    )
-    parser.add_argument(
-        "--rerun",
-        action="store_true",
-        help="re-run the controller core on one bag's inputs, open loop (its options: analyze_bag --rerun --help)",
-    )
-    parser.add_argument(
-        "--duration", type=float, default=None, help="planned simulated time (s): a shorter run ended early"
-    )
-    parser.add_argument("--divergence-threshold", type=float, default=50.0, help="|e_f| (N) that counts as diverged")
-    parser.add_argument(
-        "--scenario",
-        type=Path,
-        default=None,
-        help="scenario file: the true beta and mu (default: the plant_sim parameters recorded in each bag)",
-    )
-    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    comparison = parser.add_argument_group("comparing two or more bags")
-    comparison.add_argument(
-        "--labels", nargs="+", default=None, help="one name per bag (default: the bag's folder name, made unique)"
-    )
-    return parser
-
-
-def _check_files(args: argparse.Namespace) -> None:
-    given = [*args.bags, *([args.scenario] if args.scenario is not None else [])]
-    missing = [str(path) for path in given if not path.is_file()]
-    if missing:
-        raise ValueError(f"{', '.join(missing)}: no such file")
-
-
-def _print_summary(bag: Path, metrics: dict[str, Any]) -> None:
-    """One line of results, then what was not made and why."""
-    print(
-        f"{bag}: {metrics['samples']} samples, rms e_p = {metrics['rms_e_p']:.3e} m, "
-        f"rms e_f = {metrics['rms_e_f']:.3f} N, diverged: {metrics['diverged']}"
-    )
-    for entry in metrics["not_made"]:
-        print(f"  not made: {entry['item']}: {entry['reason']}")
-
-
-def _analyse_bag(args: argparse.Namespace, bag: Path, out_dir: Path, truth: PlantTruth | None) -> Analysis:
-    """One bag's analysis into out_dir, its true values from ``truth`` else from the bag; summary printed."""
-    analysis = analyse(
-        bag, out_dir, args.duration, args.divergence_threshold, not args.no_figures, truth or truth_from_bag(bag)
-    )
-    _print_summary(bag, analysis.metrics)
-    return analysis
-
-
-def _analyse_one(args: argparse.Namespace, truth: PlantTruth | None) -> int:
-    """The analysis of one bag in --out (default: the bag's folder)."""
-    if args.labels is not None:
-        raise ValueError("--labels names the runs of a comparison: give two or more bags")
-    _analyse_bag(args, args.bags[0], args.out or args.bags[0].parent, truth)
-    return 0
-
-
-def _compare(args: argparse.Namespace, truth: PlantTruth | None) -> int:
-    """Each bag's analysis in OUT/<label>/, and their comparison in OUT."""
-    if args.out is None:
-        raise ValueError(f"comparing {len(args.bags)} bags needs --out DIR")
-    if args.labels is not None:
-        check_labels(args.labels, len(args.bags))
-    labels = args.labels or default_labels(args.bags)
-    analyses = {
-        label: _analyse_bag(args, bag, args.out / label, truth) for label, bag in zip(labels, args.bags, strict=True)
-    }
-    series = None if args.no_figures else {label: analysis.series for label, analysis in analyses.items()}
-    write_comparison({label: analysis.metrics for label, analysis in analyses.items()}, args.out, series)
-    print(f"comparison of {len(labels)} runs: {args.out / 'comparison.md'}")
-    return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """analyze_bag: exit 0 when analysed, 2 with the reason on an unusable argument or bag."""
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if "--rerun" in argv:
-        from .bag_rerun import main as rerun_main
-
-        return rerun_main([arg for arg in argv if arg != "--rerun"])
-    args = _parser().parse_args(argv)
-    try:
-        _check_files(args)
-        truth = truth_from_scenario(args.scenario) if args.scenario is not None else None
-        mode = _analyse_one if len(args.bags) == 1 else _compare
-        return mode(args, truth)
-    except ValueError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -44,18 +44,17 @@ from adaptive_force_control.control.controller import EstimatorState
 from adaptive_force_control.control.input_pairing import Health, Level
 from adaptive_force_control.control.input_validation import RejectedInputError
 from adaptive_force_control.series_statistics import spread
+from adaptive_force_control_ros.interface import messages, topic_names
+from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_message, wrench_input
+from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
+from adaptive_force_control_ros.nodes.node_runtime import StoppableNode, clock_ns, run_node
+from adaptive_force_control_ros.nodes.ros_parameters import declare_and_validate
 
-from . import interface
-from .node_runtime import StoppableNode, clock_ns, run_node
-from .reference_conversion import joint_state_input, reference_from_message, wrench_input
-from .ros_parameters import declare_and_validate
-
-DIAGNOSTICS_TOPIC = "/diagnostics"
 #: wall seconds between two log lines about the same trouble
 WARNING_PERIOD = 2.0
 #: wall seconds between two watchdog checks
 WATCHDOG_PERIOD = 0.01
-TOPICS = InputTopics(interface.JOINT_STATES_TOPIC, interface.WRENCH_TOPIC, interface.REFERENCE_TOPIC)
+TOPICS = InputTopics(topic_names.JOINT_STATES_TOPIC, topic_names.WRENCH_TOPIC, topic_names.REFERENCE_TOPIC)
 
 
 class ControllerNode(StoppableNode):
@@ -67,29 +66,29 @@ class ControllerNode(StoppableNode):
         loop = self.loop
         self.controller = loop.controller
         self.supervisor = loop.supervisor
-        qos = interface.LOOP_QOS
-        self.command_pub = self.create_publisher(interface.Float64MultiArray, interface.COMMAND_TOPIC, qos)
-        self.estimates_pub = self.create_publisher(interface.JointState, interface.ESTIMATES_TOPIC, qos)
-        self.signals_pub = self.create_publisher(interface.JointState, interface.SIGNALS_TOPIC, qos)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.command_out = interface.CommandOut()
-        self.estimates_out = interface.NamedValuesOut(loop.estimate_names)
-        self.signals_out = interface.NamedValuesOut(loop.signal_names)
+        qos = messages.LOOP_QOS
+        self.command_pub = self.create_publisher(messages.Float64MultiArray, topic_names.COMMAND_TOPIC, qos)
+        self.estimates_pub = self.create_publisher(messages.JointState, topic_names.ESTIMATES_TOPIC, qos)
+        self.signals_pub = self.create_publisher(messages.JointState, topic_names.SIGNALS_TOPIC, qos)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, topic_names.DIAGNOSTICS_TOPIC, 10)
+        self.command_out = messages.CommandOut()
+        self.estimates_out = messages.NamedValuesOut(loop.estimate_names)
+        self.signals_out = messages.NamedValuesOut(loop.signal_names)
         state_qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=params["state_queue_depth"], reliability=ReliabilityPolicy.RELIABLE
         )
         self.state_sub = self.create_subscription(
-            interface.JointState, interface.JOINT_STATES_TOPIC, self.on_input, state_qos
+            messages.JointState, topic_names.JOINT_STATES_TOPIC, self.on_input, state_qos
         )
-        wrench_sub = self.create_subscription(interface.WrenchStamped, interface.WRENCH_TOPIC, self.on_input, qos)
+        wrench_sub = self.create_subscription(messages.WrenchStamped, topic_names.WRENCH_TOPIC, self.on_input, qos)
         reference_sub = self.create_subscription(
-            interface.JointTrajectory, interface.REFERENCE_TOPIC, self.on_input, qos
+            messages.JointTrajectory, topic_names.REFERENCE_TOPIC, self.on_input, qos
         )
         #: taken in this order before each computation: a state never overtakes what was sent before it
         self.inputs = (
-            (reference_sub, interface.JointTrajectory, self.accept_reference),
-            (wrench_sub, interface.WrenchStamped, self.accept_wrench),
-            (self.state_sub, interface.JointState, self.accept_state),
+            (reference_sub, messages.JointTrajectory, self.accept_reference),
+            (wrench_sub, messages.WrenchStamped, self.accept_wrench),
+            (self.state_sub, messages.JointState, self.accept_state),
         )
         self.accept_by_type = {kind: accept for _, kind, accept in self.inputs}
         self.create_service(SetBool, "~/freeze_adaptation", self.on_freeze_adaptation)
@@ -99,7 +98,7 @@ class ControllerNode(StoppableNode):
         self.processing: list[float] = []  # state received -> command published, wall
         self.safe_since_ns: int | None = None
         self.last_level: Level | None = None
-        self.last_warning = -np.inf
+        self.warnings = LogThrottle(WARNING_PERIOD)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # wall-clock timers: retry the pending sample once the outputs have their subscribers; report
         self.create_timer(0.02, self.compute, clock=steady)
@@ -123,7 +122,7 @@ class ControllerNode(StoppableNode):
         if error is not None:
             self.warn(f"rejected a {topic} message ({error.kind}): {error.reason}")
 
-    def on_input(self, msg: interface.JointState | interface.WrenchStamped | interface.JointTrajectory) -> None:
+    def on_input(self, msg: messages.JointState | messages.WrenchStamped | messages.JointTrajectory) -> None:
         """Any input: it and everything waiting behind it are validated, then the newest state computed."""
         self.accept_by_type[type(msg)](msg)
         self.compute()
@@ -135,16 +134,16 @@ class ControllerNode(StoppableNode):
                 while (taken := subscription.handle.take_message(kind, False)) is not None:
                     accept(taken[0])
 
-    def accept_state(self, msg: interface.JointState) -> None:
+    def accept_state(self, msg: messages.JointState) -> None:
         error = self.loop.accept_state(joint_state_input(msg), self.now_ns(), time.monotonic())
-        self.report_rejection(interface.JOINT_STATES_TOPIC, error)
+        self.report_rejection(topic_names.JOINT_STATES_TOPIC, error)
 
-    def accept_wrench(self, msg: interface.WrenchStamped) -> None:
-        self.report_rejection(interface.WRENCH_TOPIC, self.loop.accept_wrench(wrench_input(msg), self.now_ns()))
+    def accept_wrench(self, msg: messages.WrenchStamped) -> None:
+        self.report_rejection(topic_names.WRENCH_TOPIC, self.loop.accept_wrench(wrench_input(msg), self.now_ns()))
 
-    def accept_reference(self, msg: interface.JointTrajectory) -> None:
+    def accept_reference(self, msg: messages.JointTrajectory) -> None:
         convert = partial(reference_from_message, msg, self.loop.constraints, self.loop.motions)
-        self.report_rejection(interface.REFERENCE_TOPIC, self.loop.accept_reference(convert, self.now_ns()))
+        self.report_rejection(topic_names.REFERENCE_TOPIC, self.loop.accept_reference(convert, self.now_ns()))
 
     def subscribers_ready(self) -> bool:
         """Outputs matched as required (so that nothing the controller publishes is lost)."""
@@ -243,9 +242,7 @@ class ControllerNode(StoppableNode):
     # ------------------------------------------------------------------ reporting
     def warn(self, text: str, level: Level = Level.WARN) -> None:
         """A log line, at most one every WARNING_PERIOD (the counts are on /diagnostics)."""
-        now = time.monotonic()
-        if now - self.last_warning >= WARNING_PERIOD:
-            self.last_warning = now
+        if self.warnings.allow():
             # (rclpy wants one severity per call site)
             if level is Level.ERROR:
                 self.get_logger().error(text)
@@ -254,13 +251,10 @@ class ControllerNode(StoppableNode):
 
     def health(self) -> Health:
         """The timing rule's report, with the safety state, rejected messages and the loop's latency."""
-        blocked_by = (
-            None
-            if self.subscribers_ready()
-            else (
-                f"waiting for {self.params['required_command_subscribers']} subscriber(s) on {interface.COMMAND_TOPIC}"
-            )
-        )
+        blocked_by = None
+        if not self.subscribers_ready():
+            need = self.params["required_command_subscribers"]
+            blocked_by = f"waiting for {need} subscriber(s) on {topic_names.COMMAND_TOPIC}"
         now = self.now_ns()
         loop = self.loop
         health = loop.pairing.health(now, blocked_by)
@@ -318,7 +312,7 @@ class ControllerNode(StoppableNode):
         report.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(report)
         if health.level is not self.last_level:
-            self.last_warning = -np.inf  # a change is always logged
+            self.warnings.reset()  # a change is always logged
             if health.level is Level.OK:
                 self.get_logger().info(health.message)
         if health.level is not Level.OK:

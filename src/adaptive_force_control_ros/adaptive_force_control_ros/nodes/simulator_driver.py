@@ -16,10 +16,9 @@ from adaptive_force_control.control.input_validation import RejectedInputError, 
 from adaptive_force_control.series_statistics import spread
 from adaptive_force_control.simulation.driver_timing import CommandWatchdog
 from adaptive_force_control.simulation.sensors import SensorSample, SimulatedSensors
-
-from . import interface
-from .log_throttle import LogThrottle
-from .node_runtime import StoppableNode
+from adaptive_force_control_ros.interface import messages, topic_names
+from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
+from adaptive_force_control_ros.nodes.node_runtime import StoppableNode
 
 #: exit status of a run the simulated plant ended early (contact lost, workspace, singularity)
 PLANT_STOPPED = 3
@@ -40,12 +39,12 @@ class SensorOutputs:
     """The joint-state and wrench publishers of a simulated robot, filled from the sensors' samples."""
 
     def __init__(self, node: StoppableNode, params: dict):
-        qos = interface.LOOP_QOS
+        qos = messages.LOOP_QOS
         self.params = params
-        self.state_pub = node.create_publisher(interface.JointState, interface.JOINT_STATES_TOPIC, qos)
-        self.wrench_pub = node.create_publisher(interface.WrenchStamped, interface.WRENCH_TOPIC, qos)
-        self.state_out = interface.JointStateOut(params["joints"])
-        self.wrench_out = interface.WrenchOut(params["sensor.frame_id"])
+        self.state_pub = node.create_publisher(messages.JointState, topic_names.JOINT_STATES_TOPIC, qos)
+        self.wrench_pub = node.create_publisher(messages.WrenchStamped, topic_names.WRENCH_TOPIC, qos)
+        self.state_out = messages.JointStateOut(params["joints"])
+        self.wrench_out = messages.WrenchOut(params["sensor.frame_id"])
 
     def publish_state(self, sample: SensorSample) -> bool:
         """The sample's joint state (effort: the torque applied when it was sampled), if it arrived."""
@@ -88,7 +87,7 @@ class CommandChecks:
         self.total = 0
         self.throttle = LogThrottle(WARNING_PERIOD)
 
-    def torque(self, msg: interface.Float64MultiArray) -> np.ndarray | None:
+    def torque(self, msg: messages.Float64MultiArray) -> np.ndarray | None:
         """The command's torque, or None if it was refused."""
         try:
             return check_command(msg.data, self.joint_count, self.effort_limits)

@@ -62,7 +62,7 @@ from mcap.records import (
 )
 
 MCAP0_MAGIC = b"\x89MCAP0\r\n"
-LIBRARY = "adaptive_force_control_ros.mcap_checkpoint_writer"
+LIBRARY = "adaptive_force_control_ros.bags.mcap_checkpoint_writer"
 DEFAULT_CHUNK_BYTES = 256 * 1024
 DEFAULT_CHUNK_SECONDS = 0.5
 _FOOTER_BODY_LENGTH = 8 + 8 + 4

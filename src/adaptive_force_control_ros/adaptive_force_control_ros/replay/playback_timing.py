@@ -6,7 +6,7 @@ import math
 from collections.abc import Iterable, Iterator
 from typing import NamedTuple
 
-from .bag_reading import BagMessage
+from adaptive_force_control_ros.bags.bag_reading import BagMessage
 
 
 class ClockTick(NamedTuple):

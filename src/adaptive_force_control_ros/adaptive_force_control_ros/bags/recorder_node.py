@@ -44,11 +44,11 @@ from rclpy.task import Future
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from adaptive_force_control.configuration.parameters import ConfigError, Spec, validate_section
-from adaptive_force_control_ros.bag_parameters import PARAMETERS_RECORD, parameters_metadata
-from adaptive_force_control_ros.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
-from adaptive_force_control_ros.message_definitions import MessageDefinitionNotFound, full_message_definition
-from adaptive_force_control_ros.node_runtime import clock_ns, run_node
-from adaptive_force_control_ros.ros_parameters import declare
+from adaptive_force_control_ros.bags.bag_parameters import PARAMETERS_RECORD, parameters_metadata
+from adaptive_force_control_ros.bags.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
+from adaptive_force_control_ros.bags.message_definitions import MessageDefinitionNotFound, full_message_definition
+from adaptive_force_control_ros.nodes.node_runtime import clock_ns, run_node
+from adaptive_force_control_ros.nodes.ros_parameters import declare
 
 NODE_NAME = "recorder"
 SUBSCRIPTION_DEPTH = 1000

@@ -21,10 +21,15 @@ from rclpy.qos import ReliabilityPolicy
 from adaptive_force_control.configuration.simulator_builders import build_sampled_simulator
 from adaptive_force_control.simulation.sampled_simulator import SimulatorStep
 from adaptive_force_control.simulation.sensors import SensorSample
-
-from . import interface
-from .node_runtime import StoppableNode
-from .simulator_driver import PLANT_STOPPED, CommandChecks, SensorOutputs, command_loss, spread_figures
+from adaptive_force_control_ros.interface import messages, topic_names
+from adaptive_force_control_ros.nodes.node_runtime import StoppableNode
+from adaptive_force_control_ros.nodes.simulator_driver import (
+    PLANT_STOPPED,
+    CommandChecks,
+    SensorOutputs,
+    command_loss,
+    spread_figures,
+)
 
 #: wall seconds without a command after which lockstep repeats the current /clock
 CLOCK_REPEAT_PERIOD = 0.1
@@ -41,10 +46,10 @@ class SampledDriver:
         self.sensors = robot.sensors
         self.lockstep = self.simulator.lockstep
         self.outputs = SensorOutputs(node, params)
-        self.clock_pub = node.create_publisher(interface.Clock, interface.CLOCK_TOPIC, interface.LOOP_QOS)
-        self.clock_out = interface.ClockOut()
+        self.clock_pub = node.create_publisher(messages.Clock, topic_names.CLOCK_TOPIC, messages.LOOP_QOS)
+        self.clock_out = messages.ClockOut()
         node.create_subscription(
-            interface.Float64MultiArray, interface.COMMAND_TOPIC, self.on_command, interface.LOOP_QOS
+            messages.Float64MultiArray, topic_names.COMMAND_TOPIC, self.on_command, messages.LOOP_QOS
         )
         self.checks = CommandChecks(self.logger, len(params["joints"]), params["effort_limits"])
         self.started_wall = time.monotonic()
@@ -69,12 +74,12 @@ class SampledDriver:
         need = self.params["required_clock_subscribers"]
         followers = sum(
             info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-            for info in self.node.get_subscriptions_info_by_topic(interface.CLOCK_TOPIC)
+            for info in self.node.get_subscriptions_info_by_topic(topic_names.CLOCK_TOPIC)
         )
         if followers < need:
-            missing.append(f"{interface.CLOCK_TOPIC} has {followers}/{need} reliable subscribers")
-        if self.node.count_publishers(interface.COMMAND_TOPIC) < 1:
-            missing.append(f"{interface.COMMAND_TOPIC} has no publisher")
+            missing.append(f"{topic_names.CLOCK_TOPIC} has {followers}/{need} reliable subscribers")
+        if self.node.count_publishers(topic_names.COMMAND_TOPIC) < 1:
+            missing.append(f"{topic_names.COMMAND_TOPIC} has no publisher")
         return missing
 
     def wait_for_graph(self) -> None:
@@ -96,7 +101,7 @@ class SampledDriver:
         self.node.create_timer(CLOCK_REPEAT_PERIOD, self.while_waiting)
 
     # ----------------------------------------------------------------------- the loop
-    def on_command(self, msg: interface.Float64MultiArray) -> None:
+    def on_command(self, msg: messages.Float64MultiArray) -> None:
         torque = self.checks.torque(msg)
         if torque is None:
             return
