@@ -28,7 +28,6 @@ case "${1:-}" in
   --replay-controller) shift; AFC_CALLER_DIR="$caller_dir" AFC_ROOT="$PWD" exec scripts/replay_controller.sh "$@" ;;
 esac
 if $in_process; then
-  PYTHONPATH="$PWD/src/adaptive_force_control${PYTHONPATH:+:$PYTHONPATH}" \
-    exec "$VENV/bin/python" -m adaptive_force_control.runners.cli "$@"
+  exec "$VENV/bin/python" -m adaptive_force_control.runners.cli "$@"
 fi
 exec scripts/run_stack.sh "$@"

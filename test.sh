@@ -7,5 +7,4 @@ source scripts/venv.sh
 ensure_venv
 echo "ruff check ..."
 "$VENV/bin/ruff" check src tests benchmarks
-export PYTHONPATH="$PWD/src/adaptive_force_control:$PWD/src/adaptive_force_control_ros${PYTHONPATH:+:$PYTHONPATH}"
 exec "$VENV/bin/python" -m pytest "$@"

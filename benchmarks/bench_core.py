@@ -1,6 +1,6 @@
 """Benchmark of the ROS-free core: prints figures, asserts nothing.
 
-    PYTHONPATH=src/adaptive_force_control .venv/bin/python benchmarks/bench_core.py [--scenario FILE]
+    .venv/bin/python benchmarks/bench_core.py [--scenario FILE]
 
 Reports the median and p99 time of one controller step and of one plant sample, the wall
 time of the whole scenario in-process, and how that time and the result change with the

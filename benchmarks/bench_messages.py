@@ -1,6 +1,6 @@
 """What the node code adds per message on top of the transport (prints, asserts nothing).
 
-    PYTHONPATH=src/adaptive_force_control:src/adaptive_force_control_ros .venv/bin/python benchmarks/bench_messages.py
+    .venv/bin/python benchmarks/bench_messages.py
 
 For each message a node sends every sample, and the trajectory's /reference horizon (every
 0.5 s): building a new message (a generated message's constructor, as the nodes did before)

@@ -125,7 +125,6 @@ def environment() -> dict[str, str]:
         "ROS_DOMAIN_ID": str(random.randint(1, 101)),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
         "AMENT_PREFIX_PATH": os.environ.get("AMENT_PREFIX_PATH", sys.prefix),
-        "PYTHONPATH": f"{ROOT / 'src' / 'adaptive_force_control'}:{ROOT / 'src' / 'adaptive_force_control_ros'}",
         "PYTHONUNBUFFERED": "1",
     }
 

@@ -1,6 +1,6 @@
 """Benchmark of issue 9's robots in process: prints figures, asserts nothing.
 
-    PYTHONPATH=src/adaptive_force_control .venv/bin/python benchmarks/bench_robots.py [--scenario FILE]
+    .venv/bin/python benchmarks/bench_robots.py [--scenario FILE]
 
 For the UR5 on the table (default) on the rigid plant and on MuJoCo: the controller step and
 the plant sample (median and p99 along the run), the whole run's wall time, and the tracking

@@ -48,10 +48,9 @@ def in_process_wall(duration: float) -> float:
         "scenario = override_scenario(load_scenario(sys.argv[1]), {'experiment': {'duration': float(sys.argv[2])}})\n"
         "start = time.perf_counter(); run(scenario); print(time.perf_counter() - start)\n"
     )
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src" / "adaptive_force_control")}
     scenario = str(ROOT / "config" / "scenarios" / "baseline.yaml")
     result = subprocess.run(
-        [sys.executable, "-c", code, scenario, str(duration)], env=env, check=True, capture_output=True, text=True
+        [sys.executable, "-c", code, scenario, str(duration)], check=True, capture_output=True, text=True
     )
     return float(result.stdout)
 

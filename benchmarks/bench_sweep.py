@@ -1,6 +1,6 @@
 """Benchmark of scenario sweeps: prints figures, asserts nothing.
 
-    PYTHONPATH=src/adaptive_force_control .venv/bin/python benchmarks/bench_sweep.py \
+    .venv/bin/python benchmarks/bench_sweep.py \
         [--count 1000] [--duration 1.0] [--workers N] [--batch-size B] [--scenario FILE]
 
 Runs one sweep of ``count`` cells through the same path as ``./run.sh --sweep``: a grid over

@@ -19,7 +19,7 @@ COPY . /ws
 SHELL ["/bin/bash", "-c"]
 
 # With ros2 on PATH, scripts/venv.sh makes a --system-site-packages venv and installs only
-# requirements.txt (numpy, matplotlib, mcap, rosbags, pytest, colcon, ...).
+# requirements.txt (numpy, matplotlib, mcap, rosbags, pytest, colcon, ...) and the project's two packages, editable.
 RUN source /opt/ros/jazzy/setup.bash \
     && source scripts/venv.sh && ensure_venv \
     && cd ros2_ws && colcon build

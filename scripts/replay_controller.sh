@@ -63,7 +63,6 @@ out="$(cd "$out" && pwd)"
 cd "$AFC_ROOT"
 source scripts/ros_common.sh
 PY="${VENV:-$PWD/.venv}/bin/python"
-export PYTHONPATH="$PWD/src/adaptive_force_control:$PWD/src/adaptive_force_control_ros${PYTHONPATH:+:$PYTHONPATH}"
 
 # The controller's parameter file: recorded (or the scenario's), the changes on top, validated.
 "$PY" - "$bag" "$out/controller.yaml" "$scenario" "${sets[@]}" <<'PYCODE' || exit 2

@@ -112,7 +112,7 @@ root="$PWD"
 PY="${VENV:-$root/.venv}/bin/python"
 
 # Validate the scenario (every key, before anything starts) and read its duration.
-planned="$(PYTHONPATH="$root/src/adaptive_force_control" "$PY" - "$scenario" "$duration" "$engine" <<'PYCODE'
+planned="$("$PY" - "$scenario" "$duration" "$engine" <<'PYCODE'
 import sys
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario

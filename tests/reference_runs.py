@@ -1,6 +1,6 @@
 """Recorded numbers of every shipped scenario, to hold the core to them as it is made faster.
 
-    PYTHONPATH=src/adaptive_force_control python tests/reference_runs.py   (rewrites the file)
+    .venv/bin/python tests/reference_runs.py   (rewrites the file)
 
 Each shipped scenario runs in-process for REFERENCE_DURATION; every REFERENCE_STRIDE-th
 sample of the series in REFERENCE_COLUMNS is stored, with how the run ended. The file was

@@ -9,17 +9,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
-PYTHONPATH = f"{ROOT / 'src' / 'adaptive_force_control'}:{ROOT / 'src' / 'adaptive_force_control_ros'}"
 
 
 def isolated_env(**extra: str) -> dict[str, str]:
-    """This machine only, a random domain of its own, the venv as ROS prefix, the sources importable."""
+    """This machine only, a random domain of its own, the venv as ROS prefix (its packages: the project's, editable)."""
     env = dict(os.environ)
     env.update(
         ROS_DOMAIN_ID=str(random.randint(1, 101)),
         ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
         AMENT_PREFIX_PATH=f"{VENV}",
-        PYTHONPATH=PYTHONPATH,
         PATH=f"{VENV / 'bin'}:{env.get('PATH', '')}",
         PYTHONUNBUFFERED="1",
     )

@@ -59,13 +59,10 @@ def recorder_command(output: Path | None, *parameters: str) -> list[str]:
 
 
 def recorder_env(domain: int) -> dict[str, str]:
-    """The recorder's environment: this venv as ament prefix, the repo's sources, an isolated local domain."""
+    """The recorder's environment: this venv as ament prefix, an isolated local domain."""
     return {
         **os.environ,
         "AMENT_PREFIX_PATH": os.environ.get("AMENT_PREFIX_PATH", str(Path(sys.prefix))),
-        "PYTHONPATH": os.pathsep.join(
-            str(REPO / "src" / package) for package in ("adaptive_force_control", "adaptive_force_control_ros")
-        ),
         "ROS_DOMAIN_ID": str(domain),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
     }

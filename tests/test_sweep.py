@@ -142,9 +142,8 @@ def test_bad_cells_are_refused_before_any_cell_runs(tmp_path, monkeypatch, axis,
 def test_the_command_line_writes_the_table_the_json_the_map_and_shows_progress(tmp_path):
     path = sweep_file(tmp_path, GAINS_GRID.replace("duration: 0.3", "duration: 0.2"), "gains.yaml")
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src" / "adaptive_force_control")}
     command = [sys.executable, "-m", "adaptive_force_control.runners.cli", "--sweep", str(path), "--out", str(out)]
-    done = subprocess.run([*command, "--workers", "2"], env=env, capture_output=True, text=True, timeout=120)
+    done = subprocess.run([*command, "--workers", "2"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "gains: running [" in done.stderr and "4/4 cells 100%" in done.stderr
     assert "4 cells of 0.2 s (4 stable)" in done.stdout
@@ -164,11 +163,9 @@ def test_ctrl_c_stops_the_workers_and_writes_the_cells_done(tmp_path):
         tmp_path, f"scenario: {BASELINE}\nduration: 1.0\ngrid:\n  plant_sim.sensing.seed: [0, 1, 2, 3, 4, 5, 6, 7]\n"
     )
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src" / "adaptive_force_control")}
     command = [sys.executable, "-m", "adaptive_force_control.runners.cli", "--sweep", str(path), "--out", str(out)]
     process = subprocess.Popen(
         [*command, "--workers", "2", "--no-figures"],
-        env=env,
         stderr=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
