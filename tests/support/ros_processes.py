@@ -1,0 +1,56 @@
+"""Starting and stopping ROS 2 processes in the tests, each run isolated on its own domain."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from support.paths import ROOT
+
+VENV = Path(sys.prefix)
+
+
+def isolated_env(**extra: str) -> dict[str, str]:
+    """This machine only, a random domain of its own, the venv as ROS prefix (its packages: the project's, editable)."""
+    env = dict(os.environ)
+    env.update(
+        ROS_DOMAIN_ID=str(random.randint(1, 101)),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        AMENT_PREFIX_PATH=f"{VENV}",
+        PATH=f"{VENV / 'bin'}:{env.get('PATH', '')}",
+        PYTHONUNBUFFERED="1",
+    )
+    env.update(extra)
+    return env
+
+
+def start_module(module: str, args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
+    """python -m MODULE ARGS, output to ``log``."""
+    handle = log.open("w")
+    return subprocess.Popen(
+        [sys.executable, "-m", module, *args], env=env, stdout=handle, stderr=subprocess.STDOUT, cwd=ROOT
+    )
+
+
+def stop(*processes: subprocess.Popen, timeout: float = 15.0) -> list[int]:
+    """SIGINT, wait, SIGKILL whatever is left; the exit codes."""
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    codes = []
+    for process in processes:
+        try:
+            codes.append(process.wait(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            process.kill()
+            codes.append(process.wait())
+    return codes
+
+
+def run_sh(args: list[str], timeout: float = 240, **env: str) -> subprocess.CompletedProcess:
+    """./run.sh ARGS on an isolated domain, output captured."""
+    return subprocess.run(
+        ["./run.sh", *args], cwd=ROOT, env=isolated_env(**env), capture_output=True, text=True, timeout=timeout
+    )
