@@ -22,8 +22,6 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter
-from adaptive_force_control_ros.nodes.node_runtime import clock_ns
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
@@ -33,6 +31,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from adaptive_force_control.trajectories.reference_trajectory import SampledTrajectory
 from adaptive_force_control_ros import interface
+from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter
+from adaptive_force_control_ros.nodes.node_runtime import clock_ns
 
 CALLS = 20_000
 JOINTS = ["joint1", "joint2"]

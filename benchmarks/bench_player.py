@@ -33,10 +33,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "src" / "adaptive_force_control"), str(ROOT / "src" / "adaptive_force_control_ros")]
 
 import rclpy  # noqa: E402
-from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter  # noqa: E402
-from adaptive_force_control_ros.bags.message_definitions import full_message_definition  # noqa: E402
-from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml  # noqa: E402
-from adaptive_force_control_ros.interface.messages import LOOP_QOS, to_stamp  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from rclpy.context import Context  # noqa: E402
@@ -47,6 +43,11 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from adaptive_force_control_ros.bags.mcap_checkpoint_writer import CheckpointingMcapWriter  # noqa: E402
+from adaptive_force_control_ros.bags.message_definitions import full_message_definition  # noqa: E402
+from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml  # noqa: E402
+from adaptive_force_control_ros.interface.messages import LOOP_QOS, to_stamp  # noqa: E402
 
 PERIOD_NS = 5_000_000
 SIGNAL_NAMES = [f"signal_{index}.r_f" for index in range(21)]

@@ -20,13 +20,8 @@ from adaptive_force_control.configuration.robot_builders import build_model, bui
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control import controller as controller_module
-from adaptive_force_control.control.controller import (
-    ESTIMATOR_LAW,
-    AdaptiveForceMotionController,
-    EstimateBounds,
-    Measurement,
-    project_onto_bounds,
-)
+from adaptive_force_control.control.controller import AdaptiveForceMotionController, Measurement
+from adaptive_force_control.control.estimates import ESTIMATOR_LAW, EstimateBounds, project_onto_bounds
 from adaptive_force_control.runners.experiment import run
 
 BASELINE = "config/scenarios/baseline.yaml"

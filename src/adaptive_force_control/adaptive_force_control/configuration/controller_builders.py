@@ -12,11 +12,10 @@ from adaptive_force_control.control.control_loop import WATCHED_INPUTS, ControlL
 from adaptive_force_control.control.controller import (
     AdaptiveForceMotionController,
     ControllerGains,
-    EstimateBounds,
     FrictionCompensation,
     SignAtRest,
-    project_onto_bounds,
 )
+from adaptive_force_control.control.estimates import EstimateBounds, project_onto_bounds
 from adaptive_force_control.control.force_filter import FirstOrderLowPass
 from adaptive_force_control.control.input_validation import InputLimits
 from adaptive_force_control.control.safety import SafeTorque, SafetyLimits, SafetySupervisor, TorqueLimitAction

@@ -40,7 +40,7 @@ from adaptive_force_control.configuration.controller_schema import CONTROLLER_NO
 from adaptive_force_control.configuration.controller_updates import apply_parameter_changes
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
 from adaptive_force_control.control.control_loop import WATCHED_INPUTS, InputTopics
-from adaptive_force_control.control.controller import EstimatorState
+from adaptive_force_control.control.estimates import EstimatorState
 from adaptive_force_control.control.input_pairing import Health, Level
 from adaptive_force_control.control.input_validation import RejectedInputError
 from adaptive_force_control.series_statistics import spread

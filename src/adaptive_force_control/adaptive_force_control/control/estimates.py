@@ -1,0 +1,66 @@
+"""Guarded adaptation: the boxes beta_hat and mu_hat are projected onto after each step of (23)-(24),
+the projection itself, and the estimator's state as /diagnostics reports it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class EstimateBounds:
+    """The box [lower, upper] onto which an estimate is projected after each step of (23) or (24)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @cached_property
+    def confines(self) -> bool:
+        """False when every bound is infinite: projecting onto the box then never moves an estimate."""
+        return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+
+#: the adaptation law: the paper's gradient law, which propagates no covariance
+ESTIMATOR_LAW = "gradient (23)-(24)"
+
+
+@dataclass(frozen=True)
+class EstimatorState:
+    """The estimator at the current sample boundary, for /diagnostics.
+
+    Bounds are -inf / inf where none is configured; "at a bound" and the clip counts cover
+    adapted components only (beta_E, and mu_hat when friction_compensation = estimated).
+    """
+
+    law: str  # ESTIMATOR_LAW: no covariance, the state is the estimates themselves
+    parameter_estimate: np.ndarray  # beta_hat now; the next sample first adds the pending Euler step, if any
+    friction_estimate: np.ndarray  # mu_hat
+    estimated_parameters: np.ndarray  # beta_E mask; the others (beta_R) are never adapted or projected
+    friction_estimated: bool  # mu_hat adapted by (24)
+    parameter_bounds: EstimateBounds
+    friction_bounds: EstimateBounds
+    parameter_at_lower: np.ndarray  # adapted beta_hat components sitting on their lower bound
+    parameter_at_upper: np.ndarray
+    friction_at_lower: np.ndarray
+    friction_at_upper: np.ndarray
+    parameter_clip_count: np.ndarray  # Euler steps at which the projection moved each beta_hat component
+    friction_clip_count: np.ndarray  # the same for mu_hat
+    adaptation: bool  # configured: false is the non-adaptive law (estimates held from the start)
+    frozen: bool  # held at run time by freeze_adaptation
+
+
+def project_onto_bounds(
+    estimate: np.ndarray, bounds: EstimateBounds, adapted: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Gamma^-1-weighted projection of an Euler step of (23)-(24) onto the box, and which components it moved.
+
+    With diagonal Gamma the weighted distance sum_i (x_i - y_i)^2 / gamma_i separates by
+    component, so the box's nearest point is the componentwise clip, whatever the gains.
+    Components not adapted are returned untouched.
+    """
+    moved = adapted & ((estimate < bounds.lower) | (estimate > bounds.upper))
+    if not moved.any():
+        return estimate, moved
+    return np.where(moved, np.clip(estimate, bounds.lower, bounds.upper), estimate), moved
