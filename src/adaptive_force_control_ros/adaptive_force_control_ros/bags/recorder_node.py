@@ -143,6 +143,9 @@ def is_hidden(topic: str) -> bool:
 class RecorderNode(Node):
     """Subscribes to every topic (also those that appear later) and writes them to one MCAP file."""
 
+    #: on SIGINT it takes what was sent before for node_runtime.DRAIN_SECONDS more (nothing lost)
+    drained_on_stop = True
+
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         params = validate_section(NODE_NAME, declare(self, NODE_NAME, PARAMETERS), PARAMETERS)

@@ -67,8 +67,10 @@ def run_nodes(factories: dict[str, Callable[[], Node]], argv: list[str] | None =
     ``factories`` maps each node's name (used in messages when there are several) to what creates it.
     When one of several nodes asks to exit, it leaves the executor and the others go on for DRAIN_SECONDS,
     so that what it published last still reaches them (a recorder among them records it), as its peers
-    in other processes go on until they are stopped. Every node is closed (``close()`` where it has one,
-    then ``destroy_node()``) in the reverse order of creation.
+    in other processes go on until they are stopped. On SIGINT/SIGTERM the nodes with
+    ``drained_on_stop`` (the recorder) go on alone for DRAIN_SECONDS, taking what was sent before.
+    Every node is closed (``close()`` where it has one, then ``destroy_node()``) in the reverse
+    order of creation.
     """
     rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = {"requested": False}
@@ -108,6 +110,13 @@ def run_nodes(factories: dict[str, Callable[[], Node]], argv: list[str] | None =
                 if composed:
                     executor.remove_node(exiting)
                     drain(executor)
+            elif any(getattr(node, "drained_on_stop", False) for node in nodes):
+                # stopped by a signal: the others stop first, and what they sent before it still
+                # reaches the nodes that record it
+                for node in nodes:
+                    if not getattr(node, "drained_on_stop", False):
+                        executor.remove_node(node)
+                drain(executor)
         except ConfigError as error:
             print(f"configuration error: {error}", file=sys.stderr)
             code = 2
