@@ -4,7 +4,8 @@ The kinds (``./test.sh -m KIND``):
   core      ROS-free (tests/core): the core, the configuration, the runners, the ROS-free parts of
             the ROS package; no rclpy and no processes of the graph
   ros       through rclpy or the ROS graph (tests/ros): nodes, bags, replay, the run scripts
-  realtime  on the wall clock, with bounds a loaded machine can miss (a subset of ros)
+  realtime  on the wall clock, with bounds a loaded machine can miss (a subset of ros): left out
+            of a run that selects no marker (./test.sh, CI), run with -m realtime
   soak      long runs: a bounded version by default, the full one with AFC_SOAK=1
 """
 
@@ -17,6 +18,8 @@ from adaptive_force_control.surfaces.surface import Semicircle
 
 #: the folder a test lives in gives its kind
 FOLDER_MARKERS = {"core": "core", "ros": "ros"}
+#: how many real-time tests a run that chose no kind left out
+REALTIME_LEFT_OUT = pytest.StashKey[int]()
 
 
 def pytest_ignore_collect(collection_path, config: pytest.Config) -> bool | None:
@@ -26,12 +29,26 @@ def pytest_ignore_collect(collection_path, config: pytest.Config) -> bool | None
     return None
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
         folder = item.path.parent.name
         if folder not in FOLDER_MARKERS:
             raise pytest.UsageError(f"{item.nodeid}: a test lives in tests/core or tests/ros")
         item.add_marker(FOLDER_MARKERS[folder])
+    if not config.option.markexpr:  # no kind chosen: everything but the real-time tests
+        realtime = [item for item in items if item.get_closest_marker("realtime")]
+        if realtime:
+            config.hook.pytest_deselected(items=realtime)
+            items[:] = [item for item in items if not item.get_closest_marker("realtime")]
+            config.stash[REALTIME_LEFT_OUT] = len(realtime)
+
+
+def pytest_terminal_summary(terminalreporter, config: pytest.Config) -> None:
+    left_out = config.stash.get(REALTIME_LEFT_OUT, 0)
+    if left_out:
+        terminalreporter.write_line(
+            f"{left_out} real-time tests left out (they need a machine with real-time margin): ./test.sh -m realtime"
+        )
 
 
 @pytest.fixture

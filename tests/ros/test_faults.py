@@ -31,7 +31,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from support.ros_probe import ProbeNode
 from support.ros_processes import ROOT, isolated_env, start_module, stop
 
-#: on the wall clock: timing bounds a loaded machine can miss
+#: every test here runs the loop with a real-time plant: its bounds need a machine with real-time margin
 pytestmark = pytest.mark.realtime
 
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"

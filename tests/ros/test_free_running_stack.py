@@ -25,9 +25,6 @@ from adaptive_force_control.runners.experiment import run
 from support.ros_probe import ProbeNode
 from support.ros_processes import ROOT, isolated_env, start_module, stop
 
-#: on the wall clock: timing bounds a loaded machine can miss
-pytestmark = pytest.mark.realtime
-
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 
 
@@ -58,6 +55,7 @@ def run_free_running(out, *options):
     )
 
 
+@pytest.mark.realtime
 @pytest.mark.soak
 @pytest.mark.parametrize(
     ("options", "clock"),
@@ -140,6 +138,7 @@ class DiagnosticsProbe(ProbeNode):
         self.commands += 1
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("missing", ["wrench", "reference"])
 def test_a_missing_input_stops_the_commands_and_the_diagnostics_name_it(tmp_path, missing):
     env = isolated_env()

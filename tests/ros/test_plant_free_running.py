@@ -30,9 +30,6 @@ from adaptive_force_control.control.task_space import task_kinematics
 from support.ros_probe import ProbeNode
 from support.ros_processes import ROOT, isolated_env, start_module, stop
 
-#: on the wall clock: timing bounds a loaded machine can miss
-pytestmark = pytest.mark.realtime
-
 BASELINE = ROOT / "config" / "scenarios" / "baseline.yaml"
 MS = 1_000_000
 STATE_PERIOD = 0.005  # driver.joint_state_rate 200 Hz
@@ -120,6 +117,7 @@ def arrivals_in(samples: list, start: int, end: int) -> int:
     return sum(start <= sample[0] < end for sample in samples)
 
 
+@pytest.mark.realtime
 def test_publishes_each_sensor_at_its_own_rate_in_system_time_without_clock(tmp_path, monkeypatch):
     with free_running_plant(tmp_path, monkeypatch, "stop_time:=4.0") as (plant, probe, log):
         assert probe.node.count_publishers("/clock") == 0
@@ -221,6 +219,7 @@ def press_torque(normal_force: float = -10.0) -> np.ndarray:
     return kinematics.joint_task_jacobian.T @ np.array([normal_force, 0.0])
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("action", ["hold", "zero"])
 def test_command_loss_holds_or_zeroes_the_torque(tmp_path, monkeypatch, action):
     command = press_torque()
@@ -312,6 +311,7 @@ def test_bad_driver_parameter_ends_the_node_naming_the_key(tmp_path):
     assert "configuration error: plant_sim.driver.joint_state_jitter: 0.003 s must be below half" in log.read_text()
 
 
+@pytest.mark.realtime
 def test_a_stall_is_skipped_not_caught_up(tmp_path, monkeypatch):
     """A stopped driver process (SIGSTOP) resumes at the wall clock: simulated time slips, stamps stay gap-free."""
     stall = 0.4
