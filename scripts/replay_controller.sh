@@ -107,8 +107,9 @@ start_node adaptive_controller adaptive_controller --ros-args --params-file "$ou
   -p use_sim_time:=true -p required_command_subscribers:=2 -p required_monitor_subscribers:=1
 echo "playing $bag into a fresh controller (lockstep; logs in $out/logs) ..."
 set +e
-(ros2_run adaptive_force_control_ros player "$bag" --topics /joint_states /ft_sensor/wrench /reference \
-  --answer-topic /effort_controller/commands --answer-timeout "$answer_timeout" \
+eval "$("$PY" -m adaptive_force_control_ros.interface.topic_names)"
+(ros2_run adaptive_force_control_ros player "$bag" --topics "$JOINT_STATES_TOPIC" "$WRENCH_TOPIC" "$REFERENCE_TOPIC" \
+  --answer-topic "$COMMAND_TOPIC" --answer-timeout "$answer_timeout" \
   --wait-for-subscribers 2 --wait-timeout "$startup_timeout") 2>&1 | tee "$out/logs/player.log"
 player_code=${PIPESTATUS[0]}
 set -e

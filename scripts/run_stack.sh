@@ -259,7 +259,8 @@ if [ "$layout" = separate ]; then
   ros_args=(--ros-args --params-file "$scenario"); ros_params "" "${trajectory_params[@]}"
   NODE_NICE=$background_nice start_process trajectory trajectory "${ros_args[@]}"
   # The graph is ready for the plant once the recorder records every topic published so far.
-  wanted=(/effort_controller/commands /adaptive_controller/estimates /adaptive_controller/signals /reference)
+  eval "$("$PY" -m adaptive_force_control_ros.interface.topic_names)"
+  wanted=("$COMMAND_TOPIC" "$CONTROLLER_ESTIMATES_TOPIC" "$CONTROLLER_SIGNALS_TOPIC" "$REFERENCE_TOPIC")
   deadline=$((SECONDS + ${startup_timeout%.*}))
   while true; do
     if first_exited; then fail_process "$exited" "$exit_code"; fi

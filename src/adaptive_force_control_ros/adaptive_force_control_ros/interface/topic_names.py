@@ -19,3 +19,21 @@ def node_topic(node: str, relative: str) -> str:
     """The absolute name of a node's relative topic, e.g. ("adaptive_controller", "~/signals") ->
     "/adaptive_controller/signals" (the node's name with or without its leading slash)."""
     return f"/{node.strip('/')}/{relative.removeprefix('~/')}"
+
+
+def shell_assignments(controller: str = "adaptive_controller") -> str:
+    """The names as shell variable assignments, for the run scripts: eval "$(python -m ...topic_names)"."""
+    names = {
+        "CLOCK_TOPIC": CLOCK_TOPIC,
+        "JOINT_STATES_TOPIC": JOINT_STATES_TOPIC,
+        "WRENCH_TOPIC": WRENCH_TOPIC,
+        "REFERENCE_TOPIC": REFERENCE_TOPIC,
+        "COMMAND_TOPIC": COMMAND_TOPIC,
+        "CONTROLLER_ESTIMATES_TOPIC": node_topic(controller, ESTIMATES_TOPIC),
+        "CONTROLLER_SIGNALS_TOPIC": node_topic(controller, SIGNALS_TOPIC),
+    }
+    return "\n".join(f"{name}={value}" for name, value in names.items())
+
+
+if __name__ == "__main__":
+    print(shell_assignments())
