@@ -25,7 +25,7 @@ pytestmark = pytest.mark.skipif(not UR5_URDF.exists(), reason="example-robot-dat
 
 
 @pytest.fixture(scope="module")
-def ur5() -> tuple[str, pin.Model]:
+def ur5_pinocchio() -> tuple[str, pin.Model]:
     return robots.ur5_pinocchio()
 
 
@@ -44,8 +44,8 @@ def tool_down_pose(model: pin.Model, position: np.ndarray) -> np.ndarray:
     raise AssertionError("inverse kinematics did not converge")
 
 
-def pressing_plant(ur5: tuple[str, pin.Model], friction: float = 0.3, **options: float) -> MujocoPlant:
-    text, model = ur5
+def pressing_plant(ur5_pinocchio: tuple[str, pin.Model], friction: float = 0.3, **options: float) -> MujocoPlant:
+    text, model = ur5_pinocchio
     q = tool_down_pose(model, np.array([0.45, 0.1, TABLE_HEIGHT]))
     return MujocoPlant(
         description=text,
@@ -91,9 +91,9 @@ def run_force_loop(
     return samples
 
 
-def test_inertia_and_bias_forces_equal_pinocchio_with_payload(ur5):
+def test_inertia_and_bias_forces_equal_pinocchio_with_payload(ur5_pinocchio):
     """Without contact, mj_fullM and qfrc_bias are pinocchio's crba and rnea(q, qd, 0) of the same URDF + payload."""
-    text, model = ur5
+    text, model = ur5_pinocchio
     payload = Payload("wrist_3_link", 1.2, (0.01, 0.02, 0.05), (0.011, 0.001, 0.002, 0.012, 0.0005, 0.008))
     plant = MujocoPlant(
         description=text,
@@ -125,9 +125,9 @@ def test_inertia_and_bias_forces_equal_pinocchio_with_payload(ur5):
         assert plant.data.ncon == 0
 
 
-def free_fall_energy_error(ur5: tuple[str, pin.Model], integrator: str, timestep: float) -> float:
+def free_fall_energy_error(ur5_pinocchio: tuple[str, pin.Model], integrator: str, timestep: float) -> float:
     """Largest |E(t) - E(0)| over 1 s of free motion with zero torque (pinocchio's kinetic + potential energy)."""
-    text, model = ur5
+    text, model = ur5_pinocchio
     data = model.createData()
     rng = np.random.default_rng(1)
     plant = MujocoPlant(
@@ -157,24 +157,24 @@ def free_fall_energy_error(ur5: tuple[str, pin.Model], integrator: str, timestep
     return error
 
 
-def test_free_fall_conserves_energy_to_the_integrators_order(ur5):
+def test_free_fall_conserves_energy_to_the_integrators_order(ur5_pinocchio):
     """RK4 conserves energy (E ~ 33 J, KE ~ 4 J) to ~3e-10 J over 1 s at 0.5 ms and converges as h^4;
     semi-implicit Euler drifts ~0.08 J/s and converges as h."""
-    rk4_fine = free_fall_energy_error(ur5, "RK4", 0.0005)
-    rk4_coarse = free_fall_energy_error(ur5, "RK4", 0.001)
+    rk4_fine = free_fall_energy_error(ur5_pinocchio, "RK4", 0.0005)
+    rk4_coarse = free_fall_energy_error(ur5_pinocchio, "RK4", 0.001)
     assert rk4_fine < 1e-8
     assert 10.0 < rk4_coarse / rk4_fine < 25.0
-    euler_fine = free_fall_energy_error(ur5, "Euler", 0.0005)
-    euler_coarse = free_fall_energy_error(ur5, "Euler", 0.001)
+    euler_fine = free_fall_energy_error(ur5_pinocchio, "Euler", 0.0005)
+    euler_coarse = free_fall_energy_error(ur5_pinocchio, "Euler", 0.001)
     assert euler_fine < 0.2
     assert 1.7 < euler_coarse / euler_fine < 2.3
 
 
-def test_pressing_settles_to_the_commanded_normal_force(ur5):
+def test_pressing_settles_to_the_commanded_normal_force(ur5_pinocchio):
     """tau = g(q) + J^T (0, 0, -20) on a table: at rest J^T f = J^T F, so f = F exactly; the soft contact
     only adds a small penetration."""
-    _, model = ur5
-    plant = pressing_plant(ur5)
+    _, model = ur5_pinocchio
+    plant = pressing_plant(ur5_pinocchio)
     samples = run_force_loop(plant, model, np.array([0.0, 0.0, -NORMAL_FORCE]), duration=1.0)
     settled = [sample for sample in samples if sample[0].time >= 0.5]
     for measurement, _, penetration, _ in settled:
@@ -186,7 +186,7 @@ def test_pressing_settles_to_the_commanded_normal_force(ur5):
 
 
 @pytest.mark.parametrize("direction", [(1.0, 0.0), (1.0, 1.0), (-1.0, 2.0)])
-def test_sliding_friction_is_mu_times_normal_force_along_the_velocity(ur5, direction):
+def test_sliding_friction_is_mu_times_normal_force_along_the_velocity(ur5_pinocchio, direction):
     """Pushing 10 N sideways at mu = 0.3, F_n = 20 N: while sliding, the tangential force the probe exerts on
     the plane is mu |lambda| (Coulomb, to 1e-6) and points along the contact point's velocity (friction on the
     probe opposes it); the probe stays in contact at ~5 cm/s.
@@ -194,10 +194,10 @@ def test_sliding_friction_is_mu_times_normal_force_along_the_velocity(ur5, direc
     The direction is MuJoCo's soft friction, not exact Coulomb: it follows the constraint-space acceleration
     residual weighted by the arm's anisotropic effective mass, measured 1.6 mrad off the slip velocity along x,
     up to 52 mrad diagonally (independent of the timestep); the bound is 70 mrad."""
-    _, model = ur5
+    _, model = ur5_pinocchio
     friction = 0.3
     push = 10.0 * np.append(np.asarray(direction) / np.linalg.norm(direction), 0.0)
-    plant = pressing_plant(ur5, friction=friction)
+    plant = pressing_plant(ur5_pinocchio, friction=friction)
     # damping (push - mu F_n) / 5 cm/s: a steady slide at about 5 cm/s
     damping = (10.0 - friction * NORMAL_FORCE) / 0.05
     samples = run_force_loop(plant, model, push + np.array([0.0, 0.0, -NORMAL_FORCE]), 0.6, sliding_damping=damping)
@@ -216,10 +216,10 @@ def test_sliding_friction_is_mu_times_normal_force_along_the_velocity(ur5, direc
     assert 0.04 < np.mean(speeds) < 0.06
 
 
-def test_the_measured_contact_force_is_the_mean_over_the_sample(ur5):
+def test_the_measured_contact_force_is_the_mean_over_the_sample(ur5_pinocchio):
     """measure() after a sample equals the mean of its physics steps' forces (the same plant stepped one
     physics step per sample), and the first measurement is the present force."""
-    text, model = ur5
+    text, model = ur5_pinocchio
     q = tool_down_pose(model, np.array([0.45, 0.1, TABLE_HEIGHT]))
     common = dict(description=text, tool_frame=TOOL, plane_point=(0.0, 0.0, TABLE_HEIGHT))
     common.update(plane_normal=(0.0, 0.0, 1.0), friction=0.3, position=q, velocity=np.zeros(6))
@@ -243,27 +243,27 @@ def test_the_measured_contact_force_is_the_mean_over_the_sample(ur5):
         assert np.any(np.ptp(forces, axis=0) > 1e-6)  # the force varies inside a sample: the mean is not a copy
 
 
-def test_lifting_the_tool_raises_contact_lost(ur5):
-    _, model = ur5
-    plant = pressing_plant(ur5, max_lost_contact_steps=4)
+def test_lifting_the_tool_raises_contact_lost(ur5_pinocchio):
+    _, model = ur5_pinocchio
+    plant = pressing_plant(ur5_pinocchio, max_lost_contact_steps=4)
     with pytest.raises(ContactLostError, match="5 consecutive physics steps") as raised:
         run_force_loop(plant, model, np.array([0.0, 0.0, NORMAL_FORCE]), duration=1.0)
     assert 0.0 < raised.value.time < 0.1
     assert plant.lost_contact_steps == 5
 
 
-def test_diverging_state_raises_plant_fault(ur5):
-    plant = pressing_plant(ur5)
+def test_diverging_state_raises_plant_fault(ur5_pinocchio):
+    plant = pressing_plant(ur5_pinocchio)
     with pytest.raises(PlantFaultError, match="BADQACC"):
         plant.step(np.full(6, 1e9))
     with pytest.raises(PlantFaultError, match="BADCTRL"):
-        pressing_plant(ur5).step(np.full(6, 1e300))
+        pressing_plant(ur5_pinocchio).step(np.full(6, 1e300))
 
 
-def test_constructor_refuses_inconsistent_settings(ur5):
+def test_constructor_refuses_inconsistent_settings(ur5_pinocchio):
     with pytest.raises(ValueError, match="integer multiple"):
-        pressing_plant(ur5, timestep=0.0007)
-    text, _ = ur5
+        pressing_plant(ur5_pinocchio, timestep=0.0007)
+    text, _ = ur5_pinocchio
     options = {
         "description": text,
         "plane_point": (0.0, 0.0, 0.0),
