@@ -116,7 +116,6 @@ class ControlLoop:
         self.supervised = supervised
         self.controller = supervised.controller
         self.supervisor = supervised.supervisor
-        self.input_limits = settings.input_limits
         self.joints = list(settings.joints)
         self.constraints = list(settings.constraints)
         self.motions = list(settings.motions)
@@ -143,7 +142,7 @@ class ControlLoop:
     def accept_state(self, state: JointStateInput, now_ns: int, received: Any = None) -> RejectedInputError | None:
         """A joint state: validated, then given to the timing rule; the error if it was refused.
         ``received`` is handed back with the sample computed from it (LoopAnswer.received)."""
-        limits = self.input_limits
+        limits = self.settings.input_limits
         stamp_ns = state.stamp_ns
         try:
             q, qd = joint_state_values(state.names, state.position, state.velocity, self.joints)
@@ -164,8 +163,8 @@ class ControlLoop:
         """A wrench: validated (a force in the sensor's or the task frame), then given to the timing rule."""
         frames = (self.settings.sensor_frame, self.settings.task_frame)
         try:
-            cartesian = wrench_force(wrench.frame_id, wrench.force, wrench.torque, frames, self.input_limits)
-            check_stamp(wrench.stamp_ns, self.latest_known_ns(now_ns), self.input_limits, "wrench")
+            cartesian = wrench_force(wrench.frame_id, wrench.force, wrench.torque, frames, self.settings.input_limits)
+            check_stamp(wrench.stamp_ns, self.latest_known_ns(now_ns), self.settings.input_limits, "wrench")
         except RejectedInputError as error:
             return self.reject(self.topics.wrench, error)
         self.received_ns["wrench"] = now_ns
@@ -274,6 +273,5 @@ class ControlLoop:
     def apply_settings(self, settings: LoopSettings) -> None:
         """New settings between samples (the names, frames and sample time are those the loop was built with)."""
         self.settings = settings
-        self.input_limits = settings.input_limits
         self.pairing.skew_ns = round(settings.wrench_skew * NS)
         self.pairing.max_interval = settings.max_sample_interval

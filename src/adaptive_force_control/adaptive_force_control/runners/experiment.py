@@ -25,12 +25,13 @@ import numpy as np
 
 from adaptive_force_control.configuration.controller_builders import build_control_loop
 from adaptive_force_control.configuration.scenario import Scenario
-from adaptive_force_control.configuration.simulator_builders import build_sampled_simulator
+from adaptive_force_control.configuration.simulator_builders import SimulatedRobot, build_sampled_simulator
 from adaptive_force_control.configuration.trajectory_builders import build_reference_publisher
 from adaptive_force_control.control.loop_outputs import run_series
 from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.plants.plant_interface import PlantFaultError
 from adaptive_force_control.runners.lockstep_graph import LockstepGraph, NoCommandError, SimulatorOutputs
+from adaptive_force_control.simulation.sensors import true_motion
 from adaptive_force_control.trajectories.reference_trajectory import NS
 
 
@@ -72,17 +73,16 @@ def stderr_progress(label: str) -> ProgressCallback:
     return report
 
 
-def build_graph(scenario: Scenario) -> LockstepGraph:
+def build_graph(scenario: Scenario) -> tuple[LockstepGraph, SimulatedRobot]:
     """The scenario's nodes' cores: the lockstep simulator (stopping at the duration), the trajectory's
-    horizons and the controller's loop, each built from its own section."""
+    horizons and the controller's loop, each built from its own section; and the simulated robot."""
     plant = {**scenario.plant, "stop_time": scenario.duration}
-    simulator, _ = build_sampled_simulator(plant, mode="lockstep")
+    simulator, robot = build_sampled_simulator(plant, mode="lockstep")
     if plant["sensing.tare_at_start"]:
         simulator.sensors.tare()
     outputs = SimulatorOutputs(tuple(plant["joints"]), plant["sensor.frame_id"])
-    return LockstepGraph(
-        simulator, outputs, build_reference_publisher(scenario.trajectory), build_control_loop(scenario.controller)
-    )
+    references = build_reference_publisher(scenario.trajectory)
+    return LockstepGraph(simulator, outputs, references, build_control_loop(scenario.controller)), robot
 
 
 def run(scenario: Scenario, progress: ProgressCallback | None = None, diagnostics: bool = True) -> RunResult:
@@ -91,12 +91,12 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None, diagnostic
     ``diagnostics`` false leaves out the series no metric needs (q_sigma_min, which costs an
     evaluation of M(r) and Q (27) at every sample), as a sweep does.
     """
-    graph = build_graph(scenario)
+    graph, robot = build_graph(scenario)
     loop, simulator = graph.loop, graph.simulator
     rows: dict[str, list[Any]] = {"time": [], "q": [], "qd": [], "signals": [], "estimates": []}
     truth: dict[str, list] = {"normal_force": [], "force_error": [], "motion_error": []}
     sensing = simulator.sensors.chain.enabled
-    model, surface = simulator.sensors.model, loop.surface
+    model, surface = robot.model, robot.surface  # the plant's: the truth is the simulated robot's
     termination, message, fault_time = "completed", "", None
     try:
         step = graph.start()
@@ -112,10 +112,9 @@ def run(scenario: Scenario, progress: ProgressCallback | None = None, diagnostic
                 rows["estimates"].append(loop.estimates(answer))
                 if sensing:
                     sampled, reference = answer.received, answer.step.reference
-                    true_motion = surface.task_coordinates(model.forward_kinematics(sampled.position))
                     truth["normal_force"].append(sampled.normal_force)
                     truth["force_error"].append(sampled.normal_force - reference.normal_force)
-                    truth["motion_error"].append(true_motion[surface.constraint_count :] - reference.motion)
+                    truth["motion_error"].append(true_motion(model, surface, sampled) - reference.motion)
                 if progress is not None:
                     progress(simulator.time, scenario.duration)
             step = graph.command(answer.torque)

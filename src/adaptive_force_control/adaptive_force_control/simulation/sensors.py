@@ -97,7 +97,11 @@ class SimulatedSensors:
         return f"t = {measured.time:.4f} s: {self.chain.tare_wrench(self.reading_of(measured))}"
 
 
+def true_motion(model: RobotModel, surface: ConstraintSurface, measured: PlantMeasurement) -> np.ndarray:
+    """The plant's true motion coordinates r_p at a measurement."""
+    return surface.task_coordinates(model.forward_kinematics(measured.position))[surface.constraint_count :]
+
+
 def true_task_values(model: RobotModel, surface: ConstraintSurface, measured: PlantMeasurement) -> list[float]:
     """The plant's true r_p, lambda and applied torque at a measurement (a simulator's ground truth)."""
-    motion = surface.task_coordinates(model.forward_kinematics(measured.position))[surface.constraint_count :]
-    return [*motion, *measured.normal_force, *measured.applied_torque]
+    return [*true_motion(model, surface, measured), *measured.normal_force, *measured.applied_torque]

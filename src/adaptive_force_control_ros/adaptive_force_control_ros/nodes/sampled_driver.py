@@ -44,7 +44,6 @@ class SampledDriver:
         self.logger = node.get_logger()
         self.simulator, robot = build_sampled_simulator(params, params["mode"])
         self.sensors = robot.sensors
-        self.lockstep = self.simulator.lockstep
         self.outputs = SensorOutputs(node, params)
         self.clock_pub = node.create_publisher(messages.Clock, topic_names.CLOCK_TOPIC, messages.LOOP_QOS)
         self.clock_out = messages.ClockOut()
@@ -93,7 +92,7 @@ class SampledDriver:
         self.ready_timer.cancel()
         self.logger.info(
             "graph ready: starting at t = 0"
-            + ("" if self.lockstep else " on the wall clock (brakes on until the first command)")
+            + ("" if self.simulator.lockstep else " on the wall clock (brakes on until the first command)")
         )
         if self.params["sensing.tare_at_start"]:
             self.logger.info(f"sensing.tare_at_start: {self.sensors.tare()}")
