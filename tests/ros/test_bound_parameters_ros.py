@@ -4,7 +4,6 @@ One rclpy node in this process, in a context of its own, never spun (no other no
 """
 
 import math
-import random
 
 import rclpy
 from rclpy.context import Context
@@ -15,6 +14,7 @@ from rclpy.signals import SignalHandlerOptions
 from adaptive_force_control.configuration.controller_schema import CONTROLLER_NODE_SCHEMA
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
 from adaptive_force_control_ros.nodes.ros_parameters import declare_and_validate
+from support.ros_processes import random_domain
 
 BOUNDS = ("parameter_lower_bound", "parameter_upper_bound", "friction_lower_bound", "friction_upper_bound")
 
@@ -23,9 +23,7 @@ def declared(params_file=None) -> tuple[dict, dict]:
     """The controller's validated parameters, and each bound's declared rclpy type."""
     context = Context()
     args = ["--ros-args", "--params-file", str(params_file)] if params_file else []
-    rclpy.init(
-        args=args, context=context, domain_id=random.randint(1, 101), signal_handler_options=SignalHandlerOptions.NO
-    )
+    rclpy.init(args=args, context=context, domain_id=random_domain(), signal_handler_options=SignalHandlerOptions.NO)
     node = Node(CONTROLLER_NODE, context=context)
     try:
         params = declare_and_validate(node, CONTROLLER_NODE, CONTROLLER_NODE_SCHEMA)

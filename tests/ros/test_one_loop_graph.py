@@ -8,7 +8,6 @@ Its commands equal the in-process run's.
 
 from __future__ import annotations
 
-import random
 import signal
 
 import numpy as np
@@ -17,6 +16,7 @@ from adaptive_force_control.runners.experiment import run
 from adaptive_force_control_ros.nodes.composed import NODES
 from adaptive_force_control_ros.nodes.node_runtime import run_nodes
 from support.paths import BASELINE
+from support.ros_processes import random_domain
 from support.scenarios import short_scenario
 
 DURATION = 0.5
@@ -27,7 +27,7 @@ def test_the_lockstep_graph_computes_in_the_same_loop_as_the_in_process_run(cont
     in-process run's commands, computed by ControlLoop."""
     expected = run(short_scenario(BASELINE, DURATION)).series["torque"]
     control_loop_answers.clear()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(random.randint(1, 101)))
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(random_domain()))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     handlers = {number: signal.getsignal(number) for number in (signal.SIGINT, signal.SIGTERM)}
     arguments = [

@@ -7,7 +7,6 @@ process publishes with rclpy in the same domain.
 from __future__ import annotations
 
 import os
-import random
 import signal
 import struct
 import subprocess
@@ -38,6 +37,7 @@ from adaptive_force_control.configuration.parameters import read_parameter_file
 from adaptive_force_control_ros.bags.bag_parameters import parameter_file_text, recorded_parameters
 from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml
 from support.polling import poll_until
+from support.ros_processes import random_domain
 
 MATCH_TIMEOUT = 15.0
 MESSAGES_PER_TOPIC = 40
@@ -47,7 +47,7 @@ MESSAGES_PER_TOPIC = 40
 def domain_id(monkeypatch: pytest.MonkeyPatch) -> int:
     """A random ROS domain for this test; discovery limited to this machine (also for this process)."""
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return random.randint(1, 101)
+    return random_domain()
 
 
 def recorder_command(output: Path | None, *parameters: str) -> list[str]:

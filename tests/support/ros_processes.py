@@ -10,13 +10,27 @@ from pathlib import Path
 from support.paths import ROOT
 
 VENV = Path(sys.prefix)
+#: the domains a run draws from: "LOW-HIGH" (two suites run side by side each take their own range)
+DOMAIN_RANGE_VARIABLE = "AFC_TEST_ROS_DOMAINS"
+
+
+def random_domain() -> int:
+    """A random ROS_DOMAIN_ID from $AFC_TEST_ROS_DOMAINS ("LOW-HIGH", within 0-232), 1-101 when unset."""
+    text = os.environ.get(DOMAIN_RANGE_VARIABLE, "1-101")
+    try:
+        low, high = (int(part) for part in text.split("-"))
+    except ValueError:
+        raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must be LOW-HIGH, e.g. 102-150; got {text!r}") from None
+    if not 0 <= low <= high <= 232:
+        raise ValueError(f"{DOMAIN_RANGE_VARIABLE} must lie within 0-232 with LOW <= HIGH; got {text!r}")
+    return random.randint(low, high)
 
 
 def isolated_env(**extra: str) -> dict[str, str]:
     """This machine only, a random domain of its own, the venv as ROS prefix (its packages: the project's, editable)."""
     env = dict(os.environ)
     env.update(
-        ROS_DOMAIN_ID=str(random.randint(1, 101)),
+        ROS_DOMAIN_ID=str(random_domain()),
         ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
         AMENT_PREFIX_PATH=f"{VENV}",
         PATH=f"{VENV / 'bin'}:{env.get('PATH', '')}",
