@@ -17,7 +17,17 @@ CORE = ROOT / "src" / "adaptive_force_control" / "adaptive_force_control"
 ROS = ROOT / "src" / "adaptive_force_control_ros" / "adaptive_force_control_ros"
 #: the core's layers, bottom up: a module may import its own layer's and the lower ones', never a higher one's
 LAYERS = (
-    ("small_linalg", "series_statistics", "models", "surfaces", "trajectories", "sensing", "plants", "control"),
+    (
+        "compiled",
+        "small_linalg",
+        "series_statistics",
+        "models",
+        "surfaces",
+        "trajectories",
+        "sensing",
+        "plants",
+        "control",
+    ),
     ("simulation",),
     ("configuration",),
     ("analysis", "runners", "sweeps"),
