@@ -18,6 +18,7 @@ ROS = ROOT / "src" / "adaptive_force_control_ros" / "adaptive_force_control_ros"
 #: the core's layers, bottom up: a module may import its own layer's and the lower ones', never a higher one's
 LAYERS = (
     (
+        "kernel_cache",
         "compiled",
         "small_linalg",
         "series_statistics",

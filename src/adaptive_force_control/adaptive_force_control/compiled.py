@@ -17,57 +17,15 @@ already set (``NUMBA_CACHE_DIR``) wins over all of this, as it is.
 
 from __future__ import annotations
 
-import hashlib
 import os
-import shutil
 from collections.abc import Callable
-from importlib.metadata import version
-from pathlib import Path
 from typing import TypeVar
 
-CACHE_VARIABLE = "AFC_NUMBA_CACHE_DIR"
-PACKAGE = Path(__file__).resolve().parent
-
-
-def sources_digest() -> str:
-    """A digest of every source file of the package (path and bytes) and of numba's version."""
-    digest = hashlib.sha1(version("numba").encode())
-    for path in sorted(PACKAGE.rglob("*.py")):
-        digest.update(str(path.relative_to(PACKAGE)).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
-
-
-def cache_root() -> Path:
-    """The folder that holds one cache per sources digest (see the module docstring)."""
-    if os.environ.get(CACHE_VARIABLE):
-        return Path(os.environ[CACHE_VARIABLE])
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "adaptive_force_control" / "numba"
-
-
-def cache_directory() -> Path:
-    """Where the compiled kernels of these sources are cached."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return Path(os.environ["NUMBA_CACHE_DIR"])
-    return cache_root() / sources_digest()
-
-
-def prune_stale_caches() -> list[Path]:
-    """Remove the caches of other sources' digests under ``cache_root()``; the folders removed."""
-    current = cache_directory()
-    root = cache_root()
-    if current.parent != root or not root.is_dir():
-        return []
-    stale = [path for path in root.iterdir() if path.is_dir() and path != current]
-    for path in stale:
-        shutil.rmtree(path, ignore_errors=True)
-    return stale
-
+from adaptive_force_control.kernel_cache import cache_directory
 
 os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_directory()))
 
-import numba  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
+import numba
 
 F = TypeVar("F", bound=Callable)
 
