@@ -52,6 +52,8 @@ ROS_FREE = (
     "analysis/bag_rerun.py",
     "analysis/command_comparison.py",
     "nodes/log_throttle.py",
+    "nodes/controller_diagnostics.py",
+    "nodes/realtime_process.py",
 )
 ROS_RUNTIME = ("rclpy", "rcl_interfaces", "rosgraph_msgs", "std_msgs", "sensor_msgs", "geometry_msgs", "std_srvs")
 #: "no module over about 400 lines"

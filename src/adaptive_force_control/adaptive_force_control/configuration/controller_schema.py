@@ -9,6 +9,7 @@ from typing import Any
 
 from adaptive_force_control.configuration.checks import check_bounds, check_lengths
 from adaptive_force_control.configuration.parameters import ConfigError, Spec
+from adaptive_force_control.configuration.realtime_schema import REALTIME_SCHEMA, check_realtime
 from adaptive_force_control.configuration.robot_builders import PARAMETER_SOURCES, initial_estimates
 from adaptive_force_control.configuration.shared_schema import SHARED_SCHEMA
 from adaptive_force_control.control.controller import FrictionCompensation, SignAtRest
@@ -117,6 +118,8 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     "validation.max_stamp_age": Spec(
         "float", 1.0, minimum=0.0, doc="ROS: refuse inputs stamped this far behind the node's clock (s); 0: off"
     ),
+    # ROS node only: the real-time process (docs/realtime.md); fixed while the node runs
+    **REALTIME_SCHEMA,
 }
 
 #: every parameter the controller node has: the shared ones and its own
@@ -179,6 +182,7 @@ def check_controller(node: str, params: dict[str, Any], model: RobotModel, surfa
             f"got {params['friction_upper_bound']}"
         )
     check_lengths(node, params, {"limits.torque": n, "limits.torque_rate": n})
+    check_realtime(node, params)
     for name in ("motion_error_gain", "position_gain", "tracking_gain"):
         if min(params[name]) <= 0.0:
             raise ConfigError(f"{node}.{name}: must be positive (s.p.d.), got {params[name]}")
