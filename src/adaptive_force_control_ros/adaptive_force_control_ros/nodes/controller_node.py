@@ -18,11 +18,19 @@ kinematics (sensor frame or task frame, by ``header.frame_id``).
 Outputs: /effort_controller/commands (torques in the order of ``joints``),
 ~/estimates (beta_hat, mu_hat) and ~/signals (everything a person debugging the loop
 needs), both stamped with the state's stamp, and /diagnostics (what was computed, what
-could not be paired and why, input ages, latency) every ``diagnostics_period``.
+could not be paired and why, input ages, latency) every ``diagnostics_period``, with the
+run's histograms of the state stamp -> command latency and the command period.
+
+The ``realtime.*`` options (docs/realtime.md; all off by default) make it a real-time process:
+SCHED_FIFO, CPU affinity, locked memory, the garbage collector out of the steps, and the loop
+(the inputs' subscriptions and timers, on a hidden node ``_<name>_loop``) on an executor and
+thread of its own, apart from the parameters, services and diagnostics of the main thread. A
+lock keeps each step whole against them. What the OS refuses is a warning naming the limit.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from array import array
 from functools import partial
@@ -40,14 +48,17 @@ from adaptive_force_control.configuration.controller_schema import CONTROLLER_NO
 from adaptive_force_control.configuration.controller_updates import apply_parameter_changes
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
 from adaptive_force_control.control.control_loop import WATCHED_INPUTS, InputTopics
-from adaptive_force_control.control.estimates import EstimatorState
 from adaptive_force_control.control.input_pairing import Health, Level
 from adaptive_force_control.control.input_validation import RejectedInputError
+from adaptive_force_control.control.latency_histogram import LoopTiming
 from adaptive_force_control.series_statistics import spread
 from adaptive_force_control_ros.interface import messages, topic_names
 from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_message, wrench_input
+from adaptive_force_control_ros.nodes.controller_diagnostics import estimator_values, format_value
 from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
 from adaptive_force_control_ros.nodes.node_runtime import StoppableNode, clock_ns, run_node
+from adaptive_force_control_ros.nodes.realtime_loop import RealtimeProcess, loop_node
+from adaptive_force_control_ros.nodes.realtime_process import RealtimeOptions
 from adaptive_force_control_ros.nodes.ros_parameters import declare_and_validate
 
 #: wall seconds between two log lines about the same trouble
@@ -66,6 +77,11 @@ class ControllerNode(StoppableNode):
         loop = self.loop
         self.controller = loop.controller
         self.supervisor = loop.supervisor
+        realtime = RealtimeOptions.from_parameters(params)
+        #: the loop's subscriptions and timers: on this node, or with realtime.loop_thread on a node of their own
+        self.loop_node = loop_node(self, realtime)
+        #: held by a step, a watchdog check, a parameter change, a service and a report: each whole
+        self.step_lock = threading.Lock()
         qos = messages.LOOP_QOS
         self.command_pub = self.create_publisher(messages.Float64MultiArray, topic_names.COMMAND_TOPIC, qos)
         self.estimates_pub = self.create_publisher(messages.JointState, topic_names.ESTIMATES_TOPIC, qos)
@@ -77,11 +93,13 @@ class ControllerNode(StoppableNode):
         state_qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=params["state_queue_depth"], reliability=ReliabilityPolicy.RELIABLE
         )
-        self.state_sub = self.create_subscription(
+        self.state_sub = self.loop_node.create_subscription(
             messages.JointState, topic_names.JOINT_STATES_TOPIC, self.on_input, state_qos
         )
-        wrench_sub = self.create_subscription(messages.WrenchStamped, topic_names.WRENCH_TOPIC, self.on_input, qos)
-        reference_sub = self.create_subscription(
+        wrench_sub = self.loop_node.create_subscription(
+            messages.WrenchStamped, topic_names.WRENCH_TOPIC, self.on_input, qos
+        )
+        reference_sub = self.loop_node.create_subscription(
             messages.JointTrajectory, topic_names.REFERENCE_TOPIC, self.on_input, qos
         )
         #: taken in this order before each computation: a state never overtakes what was sent before it
@@ -96,15 +114,18 @@ class ControllerNode(StoppableNode):
         self.outputs_ready = False
         self.latencies: list[float] = []  # state stamp -> command, on the node's clock
         self.processing: list[float] = []  # state received -> command published, wall
+        self.timing = LoopTiming()
         self.safe_since_ns: int | None = None
         self.last_level: Level | None = None
         self.warnings = LogThrottle(WARNING_PERIOD)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # wall-clock timers: retry the pending sample once the outputs have their subscribers; report
-        self.create_timer(0.02, self.compute, clock=steady)
+        self.loop_node.create_timer(0.02, self.compute, clock=steady)
         self.create_timer(params["diagnostics_period"], self.report, clock=steady)
-        self.create_timer(WATCHDOG_PERIOD, self.watch_inputs, clock=steady)
+        self.loop_node.create_timer(WATCHDOG_PERIOD, self.watch_inputs, clock=steady)
         self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.process = RealtimeProcess(self, realtime, self.loop_node)
+        self.collector = self.process.collector
         self.get_logger().info(
             f"joints {loop.joints}; friction {params['friction_compensation']}; adaptation "
             f"{'on' if params['adaptation'] else 'off'}; "
@@ -112,6 +133,7 @@ class ControllerNode(StoppableNode):
             f"wrench skew {params['wrench_skew'] * 1e3:g} ms; torque limits {params['limits.torque']} N m "
             f"({params['limits.torque_action']}); safe torque {params['safety.safe_torque']}"
         )
+        self.process.start()
 
     # ------------------------------------------------------------------ inputs
     def now_ns(self) -> int:
@@ -161,13 +183,14 @@ class ControllerNode(StoppableNode):
         """Between samples: the loop's watchdog; the safe torque it asks for is published here."""
         if self.exit_request is not None or not self.subscribers_ready():
             return
-        now = self.now_ns()
-        answer = self.loop.watch(now)
-        if answer is None:
-            return
-        if answer.entered is not None:
-            self.on_safe_entry(answer.entered, now)
-        self.command_pub.publish(self.command_out.message(answer.torque))
+        with self.step_lock:
+            now = self.now_ns()
+            answer = self.loop.watch(now)
+            if answer is not None:
+                if answer.entered is not None:
+                    self.on_safe_entry(answer.entered, now)
+                self.command_pub.publish(self.command_out.message(answer.torque))
+        self.collector.collect_if_due()
 
     def on_safe_entry(self, reason: str, now_ns: int) -> None:
         self.safe_since_ns = now_ns
@@ -178,9 +201,19 @@ class ControllerNode(StoppableNode):
 
     # ------------------------------------------------------------------ the loop
     def compute(self) -> None:
-        """Take every waiting input, let the loop compute the newest state, publish what it answers."""
+        """A step (whole, counted for the collector), then, between samples, the collection that is due."""
         if self.exit_request is not None or not self.subscribers_ready():
             return
+        with self.step_lock:
+            self.collector.stepping = True
+            try:
+                self.step()
+            finally:
+                self.collector.stepping = False
+        self.collector.collect_if_due()
+
+    def step(self) -> None:
+        """Take every waiting input, let the loop compute the newest state, publish what it answers."""
         self.take_waiting()
         answer = self.loop.compute(self.now_ns)
         if answer is None:
@@ -189,8 +222,11 @@ class ControllerNode(StoppableNode):
         self.command_pub.publish(self.command_out.message(answer.torque))
         if answer.step is None:
             return  # the safe torque for a state that could not be paired
-        self.processing.append(time.monotonic() - answer.received)
-        self.latencies.append((now - answer.stamp_ns) * 1e-9)
+        published = time.monotonic()
+        latency = (now - answer.stamp_ns) * 1e-9
+        self.processing.append(published - answer.received)
+        self.latencies.append(latency)
+        self.timing.record(latency, published)
         command = answer.step.command
         if command.entered is not None:
             self.on_safe_entry(command.entered, now)
@@ -206,16 +242,21 @@ class ControllerNode(StoppableNode):
         self.estimates_pub.publish(self.estimates_out.message(answer.stamp_ns, loop.estimates(answer)))
         self.signals_pub.publish(self.signals_out.message(answer.stamp_ns, loop.signals(answer)))
 
+    def close(self) -> None:
+        self.process.close()
+
     # ------------------------------------------------------------------ services and parameters
     def on_freeze_adaptation(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.controller.freeze_adaptation(request.data)
+        with self.step_lock:
+            self.controller.freeze_adaptation(request.data)
         response.success = True
         response.message = "adaptation frozen: estimates held" if request.data else "adaptation resumed"
         self.get_logger().info(response.message)
         return response
 
     def on_reset_estimates(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self.controller.reset_estimates()
+        with self.step_lock:
+            self.controller.reset_estimates()
         response.success = True
         response.message = (
             f"estimates reset to beta_hat = {self.controller.parameter_estimate.tolist()}, "
@@ -231,7 +272,8 @@ class ControllerNode(StoppableNode):
             for p in parameters
             if p.name in CONTROLLER_NODE_SCHEMA
         }
-        self.params, refusal = apply_parameter_changes(self.loop, self.params, changes)
+        with self.step_lock:
+            self.params, refusal = apply_parameter_changes(self.loop, self.params, changes)
         if refusal is not None:
             self.get_logger().warning(f"parameter change refused: {refusal}")
             return SetParametersResult(successful=False, reason=refusal)
@@ -250,6 +292,19 @@ class ControllerNode(StoppableNode):
                 self.get_logger().warning(text)
 
     def health(self) -> Health:
+        """The timing rule's report, with the safety state, rejected messages, the loop's latency and the
+        real-time options' states."""
+        with self.step_lock:
+            health = self.loop_health()
+        values = dict(health.values)
+        values.update(self.process.values())
+        refused = self.process.refused()
+        if refused is None:
+            return Health(health.level, health.message, values)
+        level = Level.WARN if health.level is Level.OK else health.level
+        return Health(level, f"{health.message}; refused by the OS: {refused} (see realtime.*.detail)", values)
+
+    def loop_health(self) -> Health:
         """The timing rule's report, with the safety state, rejected messages and the loop's latency."""
         blocked_by = None
         if not self.subscribers_ready():
@@ -266,6 +321,7 @@ class ControllerNode(StoppableNode):
             figures = spread(np.array(window))
             values.update({f"{name}.{stat}": figures[stat] for stat in ("median", "p99")})
             window.clear()
+        values.update(self.timing.values())
         supervisor = self.supervisor
         counts = supervisor.counts
         values.update(
@@ -318,36 +374,6 @@ class ControllerNode(StoppableNode):
         if health.level is not Level.OK:
             self.warn(health.message, health.level)
         self.last_level = health.level
-
-
-def estimator_values(state: EstimatorState, names: list[str]) -> dict[str, object]:
-    """The estimator's state for /diagnostics: law, frozen, each estimate with its bounds and clip count
-    (``names``: beta_1 .. beta_k, then mu per constraint)."""
-    values: dict[str, object] = {"estimator.law": f"{state.law}, no covariance", "estimator.frozen": state.frozen}
-    columns = zip(
-        np.concatenate([state.parameter_estimate, state.friction_estimate]),
-        np.concatenate([state.parameter_bounds.lower, state.friction_bounds.lower]),
-        np.concatenate([state.parameter_bounds.upper, state.friction_bounds.upper]),
-        np.concatenate([state.parameter_at_lower, state.friction_at_lower]),
-        np.concatenate([state.parameter_at_upper, state.friction_at_upper]),
-        np.concatenate([state.parameter_clip_count, state.friction_clip_count]),
-        strict=True,
-    )
-    for name, (value, lower, upper, at_lower, at_upper, clipped) in zip(names, columns, strict=True):
-        side = "at lower" if at_lower else "at upper" if at_upper else "inside"
-        values[f"estimator.{name}"] = float(value)
-        values[f"estimator.{name}.bounds"] = f"[{lower:g}, {upper:g}] ({side})"
-        values[f"estimator.{name}.clipped"] = int(clipped)
-    return values
-
-
-def format_value(value: object) -> str:
-    """A KeyValue's text: numbers to 6 significant digits, a missing figure as 'none'."""
-    if value is None:
-        return "none"
-    if isinstance(value, float | np.floating):
-        return f"{float(value):.6g}"
-    return str(value)
 
 
 def main(argv: list[str] | None = None) -> int:

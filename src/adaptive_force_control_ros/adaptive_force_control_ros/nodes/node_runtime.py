@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
@@ -52,6 +53,34 @@ def make_executor() -> Executor:
     """rclpy's EventsExecutor (a third less latency per message here), or with AFC_EXECUTOR=single
     the SingleThreadedExecutor."""
     return SingleThreadedExecutor() if os.environ.get("AFC_EXECUTOR") == "single" else EventsExecutor()
+
+
+class LoopThread:
+    """A node spun on an executor of its own in a thread of its own (the controller's loop: its inputs'
+    subscriptions and timers), apart from the executor of the process's main thread (parameters,
+    services, diagnostics). ``on_start`` runs first in the new thread."""
+
+    def __init__(self, node: Node, on_start: Callable[[], None]):
+        self.executor = make_executor()
+        self.executor.add_node(node)
+        self.on_start = on_start
+        self.stopping = False
+        self.thread = threading.Thread(target=self.spin, name=f"{node.get_name()} loop", daemon=True)
+
+    def start(self) -> None:
+        self.thread.start()
+
+    def spin(self) -> None:
+        self.on_start()
+        while not self.stopping and rclpy.ok():
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def stop(self) -> None:
+        """Ends the thread (within one spin timeout) and its executor."""
+        self.stopping = True
+        if self.thread.is_alive():
+            self.thread.join()
+        self.executor.shutdown()
 
 
 def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
