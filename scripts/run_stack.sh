@@ -7,6 +7,7 @@ source scripts/ros_common.sh
 usage() {
   cat <<'USAGE'
 usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S] [--sim-clock]]
+                [--no-realtime-process]
                 [--composed [--recorder-in-process] | --separate]
                 [--out DIR] [--no-figures] [--startup-timeout S]
        ./run.sh --in-process ...   (./run.sh --in-process --help for the in-process runner)
@@ -42,6 +43,9 @@ Process layout (the nodes, topics, parameters and bag are the same in each):
                        to +-S s (S < T/2; the wrench's: driver.wrench_jitter in the scenario)
   --sim-clock          with --free-running: the simulator publishes /clock and stamps in sim
                        time (state and wrench still on their own schedules); nodes follow it
+  --no-realtime-process  with --realtime or --free-running: the controller without its real-time
+                       process options (by default on there: SCHED_FIFO 80, locked memory, the
+                       collector between samples, the loop on its own thread; docs/realtime.md)
   --composed           the composed layout (also with --free-running)
   --recorder-in-process  with the composed layout: the recorder in the composed process too
   --separate           one process per node (also in lockstep and real-time mode)
@@ -62,6 +66,7 @@ jitter=""
 sim_clock=false
 layout=""
 recorder_in_process=false
+realtime_process=true
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="${2:?--scenario needs a file}"; shift 2 ;;
@@ -71,6 +76,7 @@ while [ $# -gt 0 ]; do
     --free-running) mode=free_running; shift ;;
     --jitter) jitter="${2:?--jitter needs seconds}"; shift 2 ;;
     --sim-clock) sim_clock=true; shift ;;
+    --no-realtime-process) realtime_process=false; shift ;;
     --composed) layout=composed; shift ;;
     --separate) layout=separate; shift ;;
     --recorder-in-process) recorder_in_process=true; shift ;;
@@ -219,6 +225,11 @@ recorder_params=("output:=$out/run.mcap" "use_sim_time:=$sim_time")
 # whose controller has its CPU), and the simulator stops applying a command after 0.1 s.
 controller_params=("use_sim_time:=$sim_time" required_command_subscribers:=2 required_monitor_subscribers:=1)
 [ "$mode" != lockstep ] && controller_params+=(watchdog.state_age:=0.2 watchdog.wrench_age:=0.2)
+# On the wall clock the controller is a real-time process (docs/realtime.md); what the OS refuses
+# is a warning in its log and on /diagnostics. No CPU affinity: this machine has no isolated CPU.
+if [ "$mode" != lockstep ] && $realtime_process; then
+  controller_params+=(realtime.priority:=80 realtime.lock_memory:=true realtime.idle_gc:=true realtime.loop_thread:=true)
+fi
 # A free-running "robot" presses and settles at the motion's initial point for a second before
 # the motion starts (the reference holds it meanwhile), as one starts a real robot's motion.
 settle=0.0
