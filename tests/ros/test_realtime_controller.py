@@ -181,7 +181,8 @@ def test_refused_options_are_warnings_naming_the_limit_and_the_loop_runs_on(tmp_
     assert check_histograms(values) > 300
     log = (tmp_path / "controller.log").read_text()
     for option in ("priority", "cpus", "lock_memory"):
-        assert "[WARN]" in log and f"realtime.{option}: " in log
+        warnings = [line for line in log.splitlines() if f"realtime.{option}: " in line]
+        assert len(warnings) == 1 and warnings[0].startswith("[WARN]"), warnings
 
 
 #: the controller with its loop's thread kept busy: every call of compute (the 0.02 s timer's first)
