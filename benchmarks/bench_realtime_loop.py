@@ -59,6 +59,8 @@ def one_run(mode: str, duration: float, options: bool, out: Path) -> dict:
         "ctl_latency_p50": values.get("histogram.latency_s.p50"),
         "ctl_latency_p99": values.get("histogram.latency_s.p99"),
         "ctl_latency_max": values.get("histogram.latency_s.max"),
+        "ctl_processing_p99": values.get("histogram.processing_s.p99"),
+        "ctl_processing_max": values.get("histogram.processing_s.max"),
         "ctl_period_p99": values.get("histogram.period_s.p99"),
         "ctl_period_max": values.get("histogram.period_s.max"),
         "gc_in_step": values.get("gc.collections_in_step"),
@@ -71,10 +73,11 @@ def ms(value: object) -> str:
 
 
 def row(r: dict) -> str:
-    latencies = [r[k] for k in ("sim_latency_p50", "sim_latency_p99", "ctl_latency_p50", "ctl_latency_p99")]
+    keys = ("sim_latency_p50", "sim_latency_p99", "ctl_latency_p50", "ctl_latency_p99", "ctl_latency_max")
+    latencies = [r[k] for k in (*keys, "ctl_processing_p99", "ctl_processing_max")]
     return (
         f"{r['answered'] * 100:7.2f}%  "
-        + "  ".join(f"{ms(v):>7}" for v in [*latencies, r["ctl_latency_max"]])
+        + "  ".join(f"{ms(v):>7}" for v in latencies)
         + f"  {ms(r['ctl_period_p99']):>10}  {ms(r['ctl_period_max']):>10}  {r['gc_in_step']:>10}  "
         + f"{r['scheduler']:>11}  {r['simulated_s']:.2f} s"
         + (" (ended early)" if r["ended_early"] else "")
@@ -88,8 +91,8 @@ def main() -> int:
     args = parser.parse_args()
     print(f"{args.mode}, {args.duration} s a run; latencies and periods in ms")
     header = (
-        "load  options  answered  sim p50  sim p99  ctl p50  ctl p99  ctl max  period p99  period max  "
-        "gc in step  loop thread  simulated"
+        "load  options  answered  sim p50  sim p99  ctl p50  ctl p99  ctl max  prc p99  prc max  "
+        "period p99  period max  gc in step  loop thread  simulated"
     )
     print(header)
     with tempfile.TemporaryDirectory() as folder:

@@ -66,12 +66,14 @@ def test_bad_input_is_refused():
         TimingHistogram().quantile(1.5)
 
 
-def test_loop_timing_records_latency_and_the_period_between_commands():
+def test_loop_timing_records_latency_processing_and_the_period_between_commands():
     timing = LoopTiming()
     for k, latency in enumerate([0.4e-3, 0.6e-3, 0.9e-3]):
-        timing.record(latency, 10.0 + 0.005 * k)
+        published = 10.0 + 0.005 * k
+        timing.record(latency, published - 0.2e-3, published)
     values = timing.values()
     assert values["histogram.latency_s.count"] == 3 and values["histogram.period_s.count"] == 2
+    assert values["histogram.processing_s.bins_ms"] == "0.2:3"
     assert values["histogram.latency_s.max"] == 0.9e-3
     assert values["histogram.latency_s.bins_ms"] == "0.4:1 0.6:1 0.9:1"
     assert values["histogram.period_s.p99"] == pytest.approx(0.005)

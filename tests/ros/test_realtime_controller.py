@@ -110,8 +110,8 @@ def os_view(pid: int) -> dict:
 
 
 def check_histograms(values: dict[str, str]) -> int:
-    """Both histograms: bins adding up to the count, p50 <= p99 <= max; the latency count returned."""
-    for name in ("latency_s", "period_s"):
+    """The histograms: bins adding up to the count, p50 <= p99 <= max; the latency count returned."""
+    for name in ("latency_s", "processing_s", "period_s"):
         key = f"histogram.{name}"
         bins = [int(part.split(":")[1]) for part in values[f"{key}.bins_ms"].split()]
         assert sum(bins) == int(values[f"{key}.count"]), values[f"{key}.bins_ms"]

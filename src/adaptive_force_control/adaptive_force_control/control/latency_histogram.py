@@ -1,5 +1,6 @@
-"""Fixed-bin histograms of the loop's timing (state stamp -> command latency, command period), kept over
-the whole run: recording a sample is a bisection and two increments, so the loop can afford one per step.
+"""Fixed-bin histograms of the loop's timing (state stamp -> command latency, state received -> command
+published, command period), kept over the whole run: recording a sample is a bisection and two
+increments, so the loop can afford a few per step.
 
 The bins (TIMING_BIN_EDGES, upper edges in seconds; a bin holds the values in (previous edge, edge]):
 50 µs wide up to 1 ms, 250 µs wide up to 10 ms, 2.5 ms wide up to 50 ms, then 100 ms, 200 ms, 500 ms
@@ -82,20 +83,27 @@ class TimingHistogram:
 
 
 class LoopTiming:
-    """The loop's two histograms: state stamp -> command latency, and the period between computed commands."""
+    """The loop's histograms: state stamp -> command latency, state received -> command published (the
+    node's own share of it), and the period between computed commands."""
 
     def __init__(self) -> None:
         self.latency = TimingHistogram()
+        self.processing = TimingHistogram()
         self.period = TimingHistogram()
         self.last_command_s: float | None = None
 
-    def record(self, latency_s: float, published_s: float) -> None:
-        """A computed command: its latency, and (from the second on) the interval since the previous one
-        (``published_s`` on a monotonic clock)."""
+    def record(self, latency_s: float, received_s: float, published_s: float) -> None:
+        """A computed command: its latency, its processing time and (from the second on) the interval since
+        the previous one (``received_s``, ``published_s`` on one monotonic clock)."""
         self.latency.record(latency_s)
+        self.processing.record(published_s - received_s)
         if self.last_command_s is not None:
             self.period.record(published_s - self.last_command_s)
         self.last_command_s = published_s
 
     def values(self) -> dict[str, object]:
-        return {**self.latency.values("histogram.latency_s"), **self.period.values("histogram.period_s")}
+        return {
+            **self.latency.values("histogram.latency_s"),
+            **self.processing.values("histogram.processing_s"),
+            **self.period.values("histogram.period_s"),
+        }

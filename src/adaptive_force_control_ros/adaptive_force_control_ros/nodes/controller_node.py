@@ -226,7 +226,7 @@ class ControllerNode(StoppableNode):
         latency = (now - answer.stamp_ns) * 1e-9
         self.processing.append(published - answer.received)
         self.latencies.append(latency)
-        self.timing.record(latency, published)
+        self.timing.record(latency, answer.received, published)
         command = answer.step.command
         if command.entered is not None:
             self.on_safe_entry(command.entered, now)
