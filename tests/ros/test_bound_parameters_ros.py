@@ -5,6 +5,7 @@ One rclpy node in this process, in a context of its own, never spun (no other no
 
 import math
 
+import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
@@ -13,6 +14,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from adaptive_force_control.configuration.controller_schema import CONTROLLER_NODE_SCHEMA
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
+from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control_ros.nodes.ros_parameters import declare_and_validate
 from support.ros_processes import random_domain
 
@@ -55,3 +57,15 @@ def test_yaml_infinity_reads_from_a_ros_params_file(tmp_path):
     assert params["parameter_upper_bound"] == [math.inf, 0.5, math.inf]
     assert params["friction_lower_bound"] == [-math.inf]
     assert params["friction_upper_bound"] == [0.5]
+
+
+def test_a_string_parameter_given_as_a_number_says_how_to_quote_it(tmp_path):
+    """realtime.cpus is a string: a bare 1 reaches rclpy as an integer, and the error says to quote it."""
+    path = tmp_path / "cpus.yaml"
+    path.write_text(f"{CONTROLLER_NODE}:\n  ros__parameters:\n    realtime.cpus: 1\n")
+    with pytest.raises(ConfigError, match=r"realtime\.cpus: expected str .*quote a string that looks like a number"):
+        declared(path)
+    quoted = tmp_path / "quoted.yaml"
+    quoted.write_text(f"{CONTROLLER_NODE}:\n  ros__parameters:\n    realtime.cpus: '1'\n")
+    params, _ = declared(quoted)
+    assert params["realtime.cpus"] == "1"

@@ -21,6 +21,12 @@ _TYPES = {
     "str[]": ParameterType.PARAMETER_STRING_ARRAY,
 }
 
+#: how to write a value of each kind that ROS would otherwise read as another type
+_HINTS = {
+    "float": "write 1.0, not 1, for a float",
+    "str": "quote a string that looks like a number or a boolean: NAME:=\"'1'\" on a command line, '1' in a file",
+}
+
 
 def declare(node: Node, section: str, schema: dict[str, Spec]) -> dict[str, Any]:
     """Declare every parameter of ``schema`` (typed, with its default) and return the values."""
@@ -31,9 +37,8 @@ def declare(node: Node, section: str, schema: dict[str, Spec]) -> dict[str, Any]
             try:
                 node.declare_parameter(name, spec.default, descriptor)
             except InvalidParameterTypeException as error:
-                raise ConfigError(
-                    f"{section}.{name}: expected {spec.kind} ({error}); write 1.0, not 1, for a float"
-                ) from None
+                hint = _HINTS.get(spec.kind, "")
+                raise ConfigError(f"{section}.{name}: expected {spec.kind} ({error}); {hint}") from None
         value = node.get_parameter(name).value
         values[name] = list(value) if spec.kind.endswith("[]") else value
     return values
