@@ -6,7 +6,8 @@ source scripts/ros_common.sh
 
 usage() {
   cat <<'USAGE'
-usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S] [--sim-clock]]
+usage: ./run.sh [--scenario FILE] [--duration S] [--realtime | --free-running [--jitter S] [--sim-clock]
+                [--state-rate HZ] [--wrench-rate HZ]]
                 [--no-realtime-process]
                 [--composed [--recorder-in-process] | --separate]
                 [--out DIR] [--no-figures] [--startup-timeout S]
@@ -43,6 +44,11 @@ Process layout (the nodes, topics, parameters and bag are the same in each):
                        to +-S s (S < T/2; the wrench's: driver.wrench_jitter in the scenario)
   --sim-clock          with --free-running: the simulator publishes /clock and stamps in sim
                        time (state and wrench still on their own schedules); nodes follow it
+  --state-rate HZ      with --free-running: joint states at HZ (a UR e-Series streams at 500, a
+                       Franka at 1000); the controller's and the trajectory's sample time become
+                       1/HZ and the simulated robot's loop runs at least as fast
+  --wrench-rate HZ     with --free-running: the wrench at HZ, on its own schedule (default: the
+                       scenario's plant_sim driver.wrench_rate, 500)
   --no-realtime-process  with --realtime or --free-running: the controller without its real-time
                        process options (by default on there: SCHED_FIFO 80, locked memory, the
                        collector between samples, the loop on its own thread; docs/realtime.md)
@@ -64,6 +70,8 @@ figures=true
 startup_timeout=60
 jitter=""
 sim_clock=false
+state_rate=""
+wrench_rate=""
 layout=""
 recorder_in_process=false
 realtime_process=true
@@ -76,6 +84,8 @@ while [ $# -gt 0 ]; do
     --free-running) mode=free_running; shift ;;
     --jitter) jitter="${2:?--jitter needs seconds}"; shift 2 ;;
     --sim-clock) sim_clock=true; shift ;;
+    --state-rate) state_rate="${2:?--state-rate needs Hz}"; shift 2 ;;
+    --wrench-rate) wrench_rate="${2:?--wrench-rate needs Hz}"; shift 2 ;;
     --no-realtime-process) realtime_process=false; shift ;;
     --composed) layout=composed; shift ;;
     --separate) layout=separate; shift ;;
@@ -99,6 +109,11 @@ if [ -n "$jitter" ]; then
   [[ "$jitter" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --jitter needs seconds, got $jitter" >&2; exit 2; }
   [[ "$jitter" == *.* ]] || jitter="$jitter.0"
 fi
+for rate in "$state_rate" "$wrench_rate"; do
+  [ -z "$rate" ] && continue
+  [ "$mode" = free_running ] || { echo "error: --state-rate and --wrench-rate need --free-running" >&2; exit 2; }
+  [[ "$rate" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "error: --state-rate/--wrench-rate need Hz, got $rate" >&2; exit 2; }
+done
 if [ -z "$layout" ]; then
   # Lockstep runs fastest composed; on the wall clock the separate processes kept the shorter
   # latency tail (docs/performance.md, process layouts).
@@ -117,8 +132,10 @@ out="$(cd "$out" && pwd)"
 root="$PWD"
 PY="${VENV:-$root/.venv}/bin/python"
 
-# Validate the scenario (every key, before anything starts) and read its duration.
-planned="$("$PY" - "$scenario" "$duration" "$engine" <<'PYCODE'
+# Validate the scenario (every key, with the rates asked for, before anything starts) and read its
+# duration and the free-running driver's rates: "DURATION [SAMPLE_TIME PHYSICS_RATE STATE_RATE WRENCH_RATE]".
+read -r planned rate_sample_time rate_physics rate_state rate_wrench < <(
+"$PY" - "$scenario" "$duration" "$engine" "$state_rate" "$wrench_rate" <<'PYCODE' || echo "!"
 import sys
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
@@ -128,11 +145,39 @@ try:
         scenario = override_scenario(scenario, {"experiment": {"duration": float(sys.argv[2])}})
     if sys.argv[3]:
         scenario = override_scenario(scenario, {"plant": {"engine": sys.argv[3]}})
+    asked = dict(zip(("--state-rate", "--wrench-rate"), (float(text) if text else None for text in sys.argv[4:6])))
+    for option, rate in asked.items():
+        if rate is not None and not 0.0 < rate <= 100_000.0:
+            raise ConfigError(f"{option} {rate:g}: a rate must be above 0 Hz and at most 100 kHz")
+    rates = ""
+    if any(rate is not None for rate in asked.values()):
+        plant = scenario.plant
+        state_rate = asked["--state-rate"] or plant["driver.joint_state_rate"]
+        wrench_rate = asked["--wrench-rate"] or plant["driver.wrench_rate"]
+        physics_rate = max(plant["driver.physics_rate"], state_rate, wrench_rate)
+        sample_time = 1.0 / state_rate if asked["--state-rate"] else scenario.sample_time
+        changes = {"sample_time": sample_time}
+        scenario = override_scenario(
+            scenario,
+            {
+                "plant": {
+                    **changes,
+                    "driver.physics_rate": physics_rate,
+                    "driver.joint_state_rate": state_rate,
+                    "driver.wrench_rate": wrench_rate,
+                },
+                "controller": changes,
+                "trajectory": changes,
+            },
+        )
+        rates = f" {sample_time!r} {physics_rate!r} {float(state_rate)!r} {float(wrench_rate)!r}"
 except (ConfigError, ValueError) as error:
-    sys.exit(f"configuration error: {error}")
-print(scenario.duration)
+    print(f"configuration error: {error}", file=sys.stderr)
+    sys.exit(1)
+print(f"{scenario.duration}{rates}")
 PYCODE
-)" || exit 2
+)
+[ -n "$planned" ] && [ "$planned" != "!" ] || exit 2
 rm -f "$out/run.mcap"
 
 build_workspace "$out/logs/colcon.log"
@@ -242,6 +287,12 @@ plant_params=("mode:=$mode" "stop_time:=$stop_time")
 [ "$mode" != lockstep ] && plant_params+=(driver.command_timeout:=0.1)
 [ -n "$jitter" ] && plant_params+=("driver.joint_state_jitter:=$jitter")
 $sim_clock && plant_params+=(driver.publish_clock:=true)
+if [ -n "$rate_sample_time" ]; then
+  controller_params+=("sample_time:=$rate_sample_time")
+  trajectory_params+=("sample_time:=$rate_sample_time")
+  plant_params+=("sample_time:=$rate_sample_time" "driver.physics_rate:=$rate_physics"
+    "driver.joint_state_rate:=$rate_state" "driver.wrench_rate:=$rate_wrench")
+fi
 [ -n "$engine" ] && plant_params+=("engine:=$engine")
 plant_params+=(required_state_subscribers:=3 required_wrench_subscribers:=2 required_clock_subscribers:=1
   "startup_timeout:=$startup_timeout" "stats_output:=$out/plant_stats.json")

@@ -55,6 +55,42 @@ def run_free_running(out, *options):
     )
 
 
+def test_the_driver_streams_at_the_rates_asked_for(tmp_path):
+    """--state-rate 1000 --wrench-rate 250: joint states every 1 ms and wrenches every 4 ms, stamped by the
+    driver on its own schedules (counted, not timed), the robot's loop at 1 kHz, the controller on T = 1 ms."""
+    duration = 0.2
+    rates = ["--state-rate", "1000", "--wrench-rate", "250"]
+    result = subprocess.run(
+        ["./run.sh", "--free-running", *rates, "--duration", str(duration), "--out", str(tmp_path), "--no-figures"],
+        cwd=ROOT,
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    stats = json.loads((tmp_path / "plant_stats.json").read_text())
+    streamed = 1.0 + duration  # the second of pressing at rest first
+    assert stats["physics_rate_hz"] == 1000.0
+    assert stats["state_stamp_interval_median_s"] == pytest.approx(0.001, abs=1e-9)
+    assert abs(stats["states"] - 1000 * streamed) <= 2 and abs(stats["wrenches"] - 250 * streamed) <= 2
+    with AnyReader([tmp_path / "run.mcap"]) as reader:
+        stamps = {"/joint_states": [], "/ft_sensor/wrench": []}
+        connections = [c for c in reader.connections if c.topic in stamps]
+        for connection, _, raw in reader.messages(connections=connections):
+            stamp = reader.deserialize(raw, connection.msgtype).header.stamp
+            stamps[connection.topic].append(stamp.sec + 1e-9 * stamp.nanosec)
+    for topic, period in (("/joint_states", 0.001), ("/ft_sensor/wrench", 0.004)):
+        intervals = sorted(b - a for a, b in zip(stamps[topic], stamps[topic][1:], strict=False))
+        assert intervals[len(intervals) // 2] == pytest.approx(period, abs=1e-6), topic
+    assert (
+        "--state-rate and --wrench-rate need --free-running"
+        in subprocess.run(
+            ["./run.sh", "--state-rate", "500", "--out", str(tmp_path / "x")], cwd=ROOT, capture_output=True, text=True
+        ).stderr
+    )
+
+
 @pytest.mark.realtime
 @pytest.mark.soak
 @pytest.mark.parametrize(
