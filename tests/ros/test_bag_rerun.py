@@ -10,14 +10,21 @@ import json
 import subprocess
 import sys
 import time
+from array import array
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from adaptive_force_control.analysis.results_io import read_series_csv
+from adaptive_force_control_ros.bags.bag_reading import open_bag
 from support.bag_files import copy_bag
 from support.ros_processes import ROOT, isolated_env, run_sh, start_module, stop
 
@@ -144,6 +151,65 @@ def test_rerun_errors_are_clear(recorded: Path, tmp_path: Path) -> None:
         assert expected in result.stderr and "Traceback" not in result.stderr, (args, result.stderr)
 
 
+def test_the_bag_tools_reader_decodes_every_input_as_rclpy_does(recorded: Path) -> None:
+    """Every joint state, wrench, /reference and ~/signals message of a run recorded through DDS: the
+    hand-written CDR reader gives each field as rclpy's deserialize_message does."""
+    types = {
+        "/joint_states": JointState,
+        "/ft_sensor/wrench": WrenchStamped,
+        "/reference": JointTrajectory,
+        "/adaptive_controller/signals": JointState,
+    }
+    bag = open_bag(recorded)
+    decoders = {topic: bag.decoder(topic) for topic in types}
+    counts = dict.fromkeys(types, 0)
+
+    def assert_same(read: Any, expected: Any, where: str) -> None:
+        if hasattr(expected, "get_fields_and_field_types"):
+            for name in expected.get_fields_and_field_types():
+                assert_same(getattr(read, name), getattr(expected, name), f"{where}.{name}")
+        elif isinstance(expected, (list, tuple, array)):
+            assert len(read) == len(expected), where
+            for index, (a, b) in enumerate(zip(read, expected, strict=True)):
+                assert_same(a, b, f"{where}[{index}]")
+        else:
+            assert read == expected and type(read) is type(expected), f"{where}: {read!r} != {expected!r}"
+
+    for message in bag.messages(types):
+        counts[message.topic] += 1
+        expected = deserialize_message(message.data, types[message.topic])
+        assert_same(decoders[message.topic](message.data), expected, f"{message.topic} at {message.log_time_ns}")
+    assert counts["/joint_states"] == counts["/ft_sensor/wrench"] == counts["/adaptive_controller/signals"] == SAMPLES
+    assert counts["/reference"] >= 2
+
+
+def test_the_rerun_needs_no_ros_runtime(recorded: Path, tmp_path: Path) -> None:
+    """The re-run in a process where rclpy and every message package cannot be imported: the same summary."""
+    blocked = ("rclpy", "rcl_interfaces", "rosgraph_msgs", "std_msgs", "sensor_msgs", "geometry_msgs", "std_srvs")
+    code = (
+        "import sys\n"
+        f"for name in {blocked!r}:\n"
+        "    sys.modules[name] = None\n"
+        "from adaptive_force_control_ros.analysis.bag_rerun import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code, str(recorded), "--out", str(tmp_path / "free")],
+        cwd=ROOT,
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    free = json.loads((tmp_path / "free" / "rerun.json").read_text())
+    assert "rclpy" not in result.stderr
+    usual = rerun(recorded, tmp_path / "usual")
+    ignored = ("rerun_seconds", "samples_per_second")
+    assert {k: v for k, v in free.items() if k not in ignored} == {k: v for k, v in usual.items() if k not in ignored}
+    assert free["samples_compared"] == SAMPLES
+
+
 def commands(bag: Path) -> list[bytes]:
     with bag.open("rb") as stream:
         return [
@@ -191,11 +257,12 @@ def test_live_replay_into_a_fresh_controller_node_gives_the_recorded_commands(re
     assert refused.returncode == 2 and "force_gain" in refused.stderr
 
 
-def test_a_run_played_into_a_second_recorder_gives_the_same_bag_and_the_same_metrics(
+def test_a_run_played_at_ten_times_real_time_into_a_second_recorder_gives_the_same_bag_and_metrics(
     recorded: Path, tmp_path: Path
 ) -> None:
-    """Record -> play -> record on a real run: every played topic holds the same messages (bytes, order,
-    stamps inside them), and the analysis of both bags gives the same metrics."""
+    """Record -> play at 10x real time -> record on a real run: every played topic holds the same messages
+    (as many, the same bytes in the same order, so the same stamps inside them), and the analysis of both
+    bags gives the same metrics."""
     env = isolated_env()
     with recorded.open("rb") as stream:
         summary = make_reader(stream).get_summary()
@@ -215,7 +282,7 @@ def test_a_run_played_into_a_second_recorder_gives_the_same_bag_and_the_same_met
     try:
         player = start_module(
             "adaptive_force_control_ros.replay.player_node",
-            [str(recorded), "--rate", "5", "--wait-for-subscribers", "1", "--topics", *played],
+            [str(recorded), "--rate", "10", "--wait-for-subscribers", "1", "--topics", *played],
             env,
             tmp_path / "player.log",
         )
@@ -232,6 +299,8 @@ def test_a_run_played_into_a_second_recorder_gives_the_same_bag_and_the_same_met
         return by_topic
 
     first_messages, second_messages = messages(recorded), messages(second)
+    counts = {topic: len(first_messages[topic]) for topic in played}
+    assert {topic: len(second_messages[topic]) for topic in played} == counts
     for topic in played:
         assert second_messages[topic] == first_messages[topic], topic
     assert len(first_messages["/joint_states"]) == SAMPLES

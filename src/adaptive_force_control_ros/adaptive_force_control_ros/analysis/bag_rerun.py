@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 import yaml
-from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
 from adaptive_force_control.configuration.controller_builders import build_control_loop
@@ -41,6 +40,7 @@ from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.control.control_loop import ControlLoop, InputTopics
 from adaptive_force_control_ros.analysis.command_comparison import Samples, commanded_samples, compare
 from adaptive_force_control_ros.bags.bag_parameters import node_parameters
+from adaptive_force_control_ros.bags.bag_reading import Bag, BagError, open_bag
 from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_message, wrench_input
 from adaptive_force_control_ros.interface.topic_names import (
     JOINT_STATES_TOPIC,
@@ -50,6 +50,13 @@ from adaptive_force_control_ros.interface.topic_names import (
 )
 
 TOPICS = InputTopics(JOINT_STATES_TOPIC, WRENCH_TOPIC, REFERENCE_TOPIC)
+#: the topics the re-run reads and their types
+INPUT_TYPES = {
+    JOINT_STATES_TOPIC: "sensor_msgs/msg/JointState",
+    WRENCH_TOPIC: "geometry_msgs/msg/WrenchStamped",
+    REFERENCE_TOPIC: "trajectory_msgs/msg/JointTrajectory",
+    PARAMETER_EVENTS_TOPIC: "rcl_interfaces/msg/ParameterEvent",
+}
 #: ns of the bag's clock between two watchdog checks (the node's WATCHDOG_PERIOD)
 WATCHDOG_PERIOD_NS = 10_000_000
 OPEN_LOOP_NOTE = (
@@ -125,7 +132,7 @@ def parse_settings(settings: list[str]) -> dict[str, Any]:
 
 
 def rerun(
-    bag: Path, parameters: dict[str, Any], fixed: set[str], controller: str = f"/{CONTROLLER_NODE}"
+    bag: Path | Bag, parameters: dict[str, Any], fixed: set[str], controller: str = f"/{CONTROLLER_NODE}"
 ) -> RerunResult:
     """Feed the bag's inputs to a fresh ControlLoop; collect what it commands at each computed sample."""
     params = validate_node(CONTROLLER_NODE, parameters, CONTROLLER_NODE_SCHEMA)
@@ -134,9 +141,10 @@ def rerun(
     node = "/" + controller.lstrip("/")
     next_watch = None
     started = time.perf_counter()
-    topics = [JOINT_STATES_TOPIC, WRENCH_TOPIC, REFERENCE_TOPIC, PARAMETER_EVENTS_TOPIC]
-    for message in read_ros2_messages(str(bag), topics=topics, log_time_order=True):
-        topic, msg, now = message.channel.topic, message.ros_msg, message.log_time_ns
+    bag = open_bag(bag) if not isinstance(bag, Bag) else bag
+    decoders = {topic: bag.decoder(topic, type_name) for topic, type_name in INPUT_TYPES.items() if topic in bag.topics}
+    for message in bag.messages(decoders):
+        topic, msg, now = message.topic, decoders[message.topic](message.data), message.log_time_ns
         if topic == PARAMETER_EVENTS_TOPIC:
             if msg.node == node:
                 params = apply_recorded_change(loop, params, msg, now, fixed, result)
@@ -196,8 +204,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     parameters, source = controller_parameters(args.bag, args.controller, args.scenario)
     changes = parse_settings(args.set)
     parameters = {**parameters, **changes}
-    result = rerun(args.bag, parameters, set(changes), args.controller)
-    recorded = commanded_samples(args.bag, args.controller)
+    bag = open_bag(args.bag)
+    result = rerun(bag, parameters, set(changes), args.controller)
+    recorded = commanded_samples(bag, args.controller)
     summary, series = compare(result.samples, recorded)
     samples = len(result.samples.torque)
     summary.update(
@@ -267,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         summary = run(args)
-    except (ConfigError, ValueError) as error:
+    except (ConfigError, BagError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print_summary(summary, args.out or args.bag.parent)

@@ -15,14 +15,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap_ros2.reader import read_ros2_messages
 
 from adaptive_force_control.analysis.results_io import write_json, write_series_csv
 from adaptive_force_control.configuration.nodes import CONTROLLER_NODE
 from adaptive_force_control.control.loop_outputs import series_columns
 from adaptive_force_control.trajectories.reference_trajectory import NS
+from adaptive_force_control_ros.bags.bag_reading import Bag, BagError, open_bag
 from adaptive_force_control_ros.interface.message_values import stamp_ns
 from adaptive_force_control_ros.interface.topic_names import ESTIMATES_TOPIC, SIGNALS_TOPIC, node_topic
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
 @dataclass
@@ -33,14 +35,17 @@ class Samples:
     estimates: dict[int, np.ndarray] = field(default_factory=dict)
 
 
-def commanded_samples(bag: Path, controller: str = f"/{CONTROLLER_NODE}") -> Samples:
+def commanded_samples(bag: Path | Bag, controller: str = f"/{CONTROLLER_NODE}") -> Samples:
     """The torque (``torque.*`` of ~/signals: what was commanded) and the estimates of each computed sample."""
+    bag = open_bag(bag) if not isinstance(bag, Bag) else bag
     signals_topic, estimates_topic = node_topic(controller, SIGNALS_TOPIC), node_topic(controller, ESTIMATES_TOPIC)
+    topics = [topic for topic in (signals_topic, estimates_topic) if topic in bag.topics]
+    decoders = {topic: bag.decoder(topic, JOINT_STATE) for topic in topics}
     samples = Samples()
     columns: list[int] | None = None
-    for message in read_ros2_messages(str(bag), topics=[signals_topic, estimates_topic]):
-        msg = message.ros_msg
-        if message.channel.topic == signals_topic:
+    for message in bag.messages(topics):
+        msg = decoders[message.topic](message.data)
+        if message.topic == signals_topic:
             if columns is None:
                 columns = series_columns(msg.name, "torque")
             samples.torque[stamp_ns(msg.header.stamp)] = np.array([msg.position[i] for i in columns])
@@ -100,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         summary, series = compare(
             commanded_samples(args.new, args.controller), commanded_samples(args.original, args.controller)
         )
-    except ValueError as error:
+    except (BagError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     summary.update(original=str(args.original), new=str(args.new))

@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from adaptive_force_control_ros.bags.cdr_messages import CdrError, Decoder, decoder
 from adaptive_force_control_ros.bags.mcap_file import (
     BagError,
     Block,
@@ -128,17 +129,51 @@ class Bag:
                 yield item
                 continue
             mcap_file = self.files[file_index]
+            channels = {
+                channel: topic for (index, channel), topic in self.channel_topics.items() if index == file_index
+            }
+            wanted_channels = {channel for channel, topic in channels.items() if topic in wanted}
             try:
-                records = mcap_file.block_messages(item)
+                records = mcap_file.block_messages(item, wanted_channels)
             except UnreadableBlockError as error:
                 warn(f"{mcap_file.path}: skipping the chunk at byte {offset}: {error}")
                 continue
-            for index, (log_time, publish_time, channel_id, data) in enumerate(records):
-                topic = self.channel_topics.get((file_index, channel_id))
-                if topic in wanted and first <= log_time <= last:
-                    heapq.heappush(
-                        queue, (log_time, file_index, offset, index, BagMessage(topic, log_time, publish_time, data))
-                    )
+            selected = [
+                (log_time, index, BagMessage(channels[channel_id], log_time, publish_time, data))
+                for index, (log_time, publish_time, channel_id, data) in enumerate(records)
+                if first <= log_time <= last
+            ]
+            if not selected:
+                continue
+            times = [log_time for log_time, _, _ in selected]
+            if (not queue or queue[0][0] > times[-1]) and times == sorted(times):
+                # in order, and all before anything else queued: what the queue would give, one by one
+                for _, _, message in selected:
+                    yield message
+                continue
+            for log_time, index, message in selected:
+                heapq.heappush(queue, (log_time, file_index, offset, index, message))
+
+    def decoder(self, topic: str, type_name: str | None = None) -> Decoder:
+        """What decodes the payloads of ``topic`` (``cdr_messages.decoder``); BagError if the topic is not
+        CDR, is not of ``type_name`` (when given), or its type cannot be decoded."""
+        info = self.topics.get(topic)
+        if info is None:
+            raise BagError(f"{self.path} has no message on {topic}")
+        if info.message_encoding != "cdr" or (type_name is not None and info.type_name != type_name):
+            raise BagError(
+                f"{self.path}: {topic} is {info.type_name or 'of no known type'} ({info.message_encoding}); "
+                f"expected {type_name or 'a type'} in cdr"
+            )
+        (file_index, channel_id) = next(key for key, name in self.channel_topics.items() if name == topic)
+        mcap_file = self.files[file_index]
+        schema = mcap_file.schemas.get(mcap_file.channels[channel_id].schema_id)
+        try:
+            if schema is None:
+                return decoder(info.type_name)
+            return decoder(info.type_name, schema.encoding, schema.data)
+        except CdrError as error:
+            raise BagError(f"{self.path}: {topic}: {error}") from None
 
     def count_messages(
         self, topics: Iterable[str] | None = None, first_ns: int | None = None, last_ns: int | None = None

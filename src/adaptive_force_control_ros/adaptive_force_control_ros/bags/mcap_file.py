@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Container
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
@@ -132,9 +132,13 @@ def _chunk_content(body: bytes, complete: bool) -> tuple[int, int, bytes]:
 
 
 def _parse_records(
-    buffer: bytes, schemas: dict[int, Schema], channels: dict[int, ChannelInfo]
+    buffer: bytes,
+    schemas: dict[int, Schema],
+    channels: dict[int, ChannelInfo],
+    channel_ids: Container[int] | None = None,
 ) -> list[tuple[int, int, int, bytes]]:
-    """The messages (log time, publish time, channel id, data) among the complete records of ``buffer``.
+    """The messages (log time, publish time, channel id, data) among the complete records of ``buffer``
+    (of the channels ``channel_ids`` only, if given).
 
     Schema and Channel records met on the way are added to ``schemas`` and ``channels``.
     """
@@ -148,6 +152,8 @@ def _parse_records(
             break
         if opcode == Opcode.MESSAGE and length >= _MESSAGE_HEAD.size:
             channel_id, _, log_time, publish_time = _MESSAGE_HEAD.unpack_from(buffer, body_at)
+            if channel_ids is not None and channel_id not in channel_ids:
+                continue
             messages.append((log_time, publish_time, channel_id, buffer[body_at + _MESSAGE_HEAD.size : position]))
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             stream = ReadDataStream(BytesIO(buffer[body_at:position]))
@@ -327,8 +333,11 @@ class McapFile:
 
     # Reading ----------------------------------------------------------------------------
 
-    def block_messages(self, block: Block) -> list[tuple[int, int, int, bytes]]:
-        """The messages of ``block`` in record order; UnreadableBlockError if it cannot be read."""
+    def block_messages(
+        self, block: Block, channel_ids: Container[int] | None = None
+    ) -> list[tuple[int, int, int, bytes]]:
+        """The messages of ``block`` (of ``channel_ids`` only, if given) in record order; UnreadableBlockError
+        if it cannot be read."""
         with self.path.open("rb") as stream:
             stream.seek(block.offset)
             data = stream.read(block.length)
@@ -337,7 +346,7 @@ class McapFile:
         try:
             if block.is_chunk:
                 _, _, data = _chunk_content(data[_RECORD_HEAD.size :], block.complete)
-            return _parse_records(data, self.schemas, self.channels)
+            return _parse_records(data, self.schemas, self.channels, channel_ids)
         except struct.error as error:
             raise UnreadableBlockError(f"malformed records: {error}") from None
 

@@ -1,0 +1,217 @@
+"""Messages decoded from a bag's CDR bytes without ROS: a hand-written reader for the loop's types.
+
+The offline tools decode tens of thousands of sensor_msgs/JointState, geometry_msgs/WrenchStamped
+and trajectory_msgs/JointTrajectory messages. Generic decoders cost 15-40 µs for each here
+(rclpy's ``deserialize_message``, whose message classes check every field they are given, as
+much as mcap_ros2's, generated from the schema); these readers unpack the fields with ``struct``
+in a few µs and give NamedTuples with the messages' field names (arrays as tuples), which the
+conversions of ``interface.message_values`` read as they read rclpy's messages. Any other type
+is decoded by mcap_ros2's decoder generated from the bag's ``ros2msg`` schema.
+
+CDR as ROS 2 writes it (XCDR1, little endian): a 4-byte encapsulation header, then the fields
+in order, each aligned to its size counted from the end of that header; a string is a uint32
+length (with its terminating NUL) and the bytes, a sequence a uint32 count and the elements.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+from mcap_ros2._dynamic import generate_dynamic
+
+#: the encapsulation header of little-endian plain CDR
+CDR_LE = b"\x00\x01"
+_U32 = struct.Struct("<I")
+_TIME = struct.Struct("<iI")
+_VECTOR3 = struct.Struct("<3d")
+_DOUBLES: dict[int, struct.Struct] = {}
+#: the string sequences read last, by their offset: (their bytes, the strings, the offset after them).
+#: Joint names repeat from message to message; equal bytes are equal strings, read once.
+_STRING_SEQUENCES: dict[int, tuple[bytes, tuple[str, ...], int]] = {}
+_STRING_SEQUENCES_KEPT = 64
+
+Decoder = Callable[[bytes], Any]
+
+
+class CdrError(ValueError):
+    """Bytes that are not a CDR message of the expected type."""
+
+
+class Time(NamedTuple):
+    sec: int
+    nanosec: int
+
+
+class Header(NamedTuple):
+    stamp: Time
+    frame_id: str
+
+
+class JointState(NamedTuple):
+    header: Header
+    name: tuple[str, ...]
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
+
+
+class Vector3(NamedTuple):
+    x: float
+    y: float
+    z: float
+
+
+class Wrench(NamedTuple):
+    force: Vector3
+    torque: Vector3
+
+
+class WrenchStamped(NamedTuple):
+    header: Header
+    wrench: Wrench
+
+
+class JointTrajectoryPoint(NamedTuple):
+    positions: tuple[float, ...]
+    velocities: tuple[float, ...]
+    accelerations: tuple[float, ...]
+    effort: tuple[float, ...]
+    time_from_start: Time
+
+
+class JointTrajectory(NamedTuple):
+    header: Header
+    joint_names: tuple[str, ...]
+    points: tuple[JointTrajectoryPoint, ...]
+
+
+def _string(data: bytes, at: int) -> tuple[str, int]:
+    """The string at ``at`` (aligned to 4 here) and the offset after it."""
+    at += -at & 3
+    (length,) = _U32.unpack_from(data, at)
+    at += 4
+    end = at + length
+    if end > len(data):
+        raise CdrError(f"a string of {length} bytes at byte {at} runs past the end ({len(data)} bytes)")
+    return data[at : end - 1].decode(), end
+
+
+def _strings(data: bytes, at: int) -> tuple[tuple[str, ...], int]:
+    at += -at & 3
+    last = _STRING_SEQUENCES.get(at)
+    if last is not None and data[at : last[2]] == last[0]:
+        return last[1], last[2]
+    start = at
+    (count,) = _U32.unpack_from(data, at)
+    at += 4
+    if count > len(data) - at:
+        raise CdrError(f"a sequence of {count} strings at byte {at} cannot fit in {len(data)} bytes")
+    names = []
+    for _ in range(count):
+        name, at = _string(data, at)
+        names.append(name)
+    if len(_STRING_SEQUENCES) >= _STRING_SEQUENCES_KEPT:
+        _STRING_SEQUENCES.clear()
+    _STRING_SEQUENCES[start] = (data[start:at], tuple(names), at)
+    return _STRING_SEQUENCES[start][1], at
+
+
+def _float64s(data: bytes, at: int) -> tuple[tuple[float, ...], int]:
+    at += -at & 3
+    (count,) = _U32.unpack_from(data, at)
+    at += 4
+    if count == 0:
+        return (), at
+    at += -(at - 4) & 7
+    layout = _DOUBLES.get(count)
+    if layout is None:
+        if 8 * count > len(data) - at:
+            raise CdrError(f"a sequence of {count} float64 at byte {at} cannot fit in {len(data)} bytes")
+        layout = _DOUBLES.setdefault(count, struct.Struct(f"<{count}d"))
+    return layout.unpack_from(data, at), at + layout.size
+
+
+def _header(data: bytes) -> tuple[Header, int]:
+    if data[:2] != CDR_LE:
+        raise CdrError(f"encapsulation {data[:4].hex()} is not little-endian CDR (000100..)")
+    stamp = Time(*_TIME.unpack_from(data, 4))
+    frame_id, at = _string(data, 12)
+    return Header(stamp, frame_id), at
+
+
+def joint_state(data: bytes) -> JointState:
+    """A sensor_msgs/msg/JointState."""
+    header, at = _header(data)
+    name, at = _strings(data, at)
+    position, at = _float64s(data, at)
+    velocity, at = _float64s(data, at)
+    effort, _ = _float64s(data, at)
+    return JointState(header, name, position, velocity, effort)
+
+
+def wrench_stamped(data: bytes) -> WrenchStamped:
+    """A geometry_msgs/msg/WrenchStamped."""
+    header, at = _header(data)
+    at += -(at - 4) & 7
+    force = Vector3(*_VECTOR3.unpack_from(data, at))
+    torque = Vector3(*_VECTOR3.unpack_from(data, at + _VECTOR3.size))
+    return WrenchStamped(header, Wrench(force, torque))
+
+
+def joint_trajectory(data: bytes) -> JointTrajectory:
+    """A trajectory_msgs/msg/JointTrajectory."""
+    header, at = _header(data)
+    joint_names, at = _strings(data, at)
+    at += -at & 3
+    (count,) = _U32.unpack_from(data, at)
+    at += 4
+    if count > len(data) - at:
+        raise CdrError(f"a sequence of {count} points at byte {at} cannot fit in {len(data)} bytes")
+    points = []
+    for _ in range(count):
+        positions, at = _float64s(data, at)
+        velocities, at = _float64s(data, at)
+        accelerations, at = _float64s(data, at)
+        effort, at = _float64s(data, at)
+        at += -at & 3
+        points.append(
+            JointTrajectoryPoint(positions, velocities, accelerations, effort, Time(*_TIME.unpack_from(data, at)))
+        )
+        at += _TIME.size
+    return JointTrajectory(header, joint_names, tuple(points))
+
+
+#: the types read by hand, by their ``pkg/msg/Type`` name
+READERS: dict[str, Decoder] = {
+    "sensor_msgs/msg/JointState": joint_state,
+    "geometry_msgs/msg/WrenchStamped": wrench_stamped,
+    "trajectory_msgs/msg/JointTrajectory": joint_trajectory,
+}
+
+
+def _checked(read: Decoder, type_name: str) -> Decoder:
+    """``read`` with its low-level errors turned into CdrError naming the type."""
+
+    def decode(data: bytes) -> Any:
+        try:
+            return read(data)
+        except (struct.error, IndexError, UnicodeDecodeError, CdrError) as error:
+            raise CdrError(f"not a valid CDR {type_name} ({len(data)} bytes): {error}") from None
+
+    return decode
+
+
+def decoder(type_name: str, schema_encoding: str = "", schema_data: bytes = b"") -> Decoder:
+    """What decodes the CDR bytes of ``type_name``: a hand-written reader, else mcap_ros2's decoder
+    generated from the ``ros2msg`` schema; CdrError if neither can."""
+    read = READERS.get(type_name)
+    if read is None:
+        if schema_encoding != "ros2msg" or not schema_data:
+            raise CdrError(f"no reader for {type_name} and no ros2msg schema to generate one from")
+        try:
+            read = generate_dynamic(type_name, schema_data.decode())[type_name]
+        except Exception as error:  # mcap_ros2 raises plain exceptions of several kinds for a bad schema
+            raise CdrError(f"the schema of {type_name} does not parse: {error}") from None
+    return _checked(read, type_name)
