@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
+from functools import partial
 from typing import Any, NamedTuple
 
 from mcap_ros2._dynamic import generate_dynamic
@@ -27,10 +28,10 @@ _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
 _VECTOR3 = struct.Struct("<3d")
 _DOUBLES: dict[int, struct.Struct] = {}
-#: the string sequences read last, by their offset: (their bytes, the strings, the offset after them).
-#: Joint names repeat from message to message; equal bytes are equal strings, read once.
-_STRING_SEQUENCES: dict[int, tuple[bytes, tuple[str, ...], int]] = {}
-_STRING_SEQUENCES_KEPT = 64
+#: string sequences a decoder keeps, by their offset: (their bytes, the strings, the offset after them).
+#: Joint names repeat from message to message of a topic; equal bytes are equal strings, read once.
+Strings = dict[int, tuple[bytes, tuple[str, ...], int]]
+_STRINGS_KEPT = 64
 
 Decoder = Callable[[bytes], Any]
 
@@ -98,9 +99,9 @@ def _string(data: bytes, at: int) -> tuple[str, int]:
     return data[at : end - 1].decode(), end
 
 
-def _strings(data: bytes, at: int) -> tuple[tuple[str, ...], int]:
+def _strings(data: bytes, at: int, kept: Strings) -> tuple[tuple[str, ...], int]:
     at += -at & 3
-    last = _STRING_SEQUENCES.get(at)
+    last = kept.get(at)
     if last is not None and data[at : last[2]] == last[0]:
         return last[1], last[2]
     start = at
@@ -112,10 +113,10 @@ def _strings(data: bytes, at: int) -> tuple[tuple[str, ...], int]:
     for _ in range(count):
         name, at = _string(data, at)
         names.append(name)
-    if len(_STRING_SEQUENCES) >= _STRING_SEQUENCES_KEPT:
-        _STRING_SEQUENCES.clear()
-    _STRING_SEQUENCES[start] = (data[start:at], tuple(names), at)
-    return _STRING_SEQUENCES[start][1], at
+    if len(kept) >= _STRINGS_KEPT:
+        kept.clear()
+    kept[start] = (data[start:at], tuple(names), at)
+    return kept[start][1], at
 
 
 def _float64s(data: bytes, at: int) -> tuple[tuple[float, ...], int]:
@@ -141,17 +142,17 @@ def _header(data: bytes) -> tuple[Header, int]:
     return Header(stamp, frame_id), at
 
 
-def joint_state(data: bytes) -> JointState:
+def joint_state(data: bytes, kept: Strings) -> JointState:
     """A sensor_msgs/msg/JointState."""
     header, at = _header(data)
-    name, at = _strings(data, at)
+    name, at = _strings(data, at, kept)
     position, at = _float64s(data, at)
     velocity, at = _float64s(data, at)
     effort, _ = _float64s(data, at)
     return JointState(header, name, position, velocity, effort)
 
 
-def wrench_stamped(data: bytes) -> WrenchStamped:
+def wrench_stamped(data: bytes, kept: Strings) -> WrenchStamped:
     """A geometry_msgs/msg/WrenchStamped."""
     header, at = _header(data)
     at += -(at - 4) & 7
@@ -160,10 +161,10 @@ def wrench_stamped(data: bytes) -> WrenchStamped:
     return WrenchStamped(header, Wrench(force, torque))
 
 
-def joint_trajectory(data: bytes) -> JointTrajectory:
+def joint_trajectory(data: bytes, kept: Strings) -> JointTrajectory:
     """A trajectory_msgs/msg/JointTrajectory."""
     header, at = _header(data)
-    joint_names, at = _strings(data, at)
+    joint_names, at = _strings(data, at, kept)
     at += -at & 3
     (count,) = _U32.unpack_from(data, at)
     at += 4
@@ -183,16 +184,29 @@ def joint_trajectory(data: bytes) -> JointTrajectory:
     return JointTrajectory(header, joint_names, tuple(points))
 
 
-#: the types read by hand, by their ``pkg/msg/Type`` name
-READERS: dict[str, Decoder] = {
+#: the types read by hand, by their ``pkg/msg/Type`` name: read(data, the decoder's kept strings)
+READERS: dict[str, Callable[[bytes, Strings], Any]] = {
     "sensor_msgs/msg/JointState": joint_state,
     "geometry_msgs/msg/WrenchStamped": wrench_stamped,
     "trajectory_msgs/msg/JointTrajectory": joint_trajectory,
 }
 
 
-def _checked(read: Decoder, type_name: str) -> Decoder:
-    """``read`` with its low-level errors turned into CdrError naming the type."""
+def decoder(type_name: str, schema_encoding: str = "", schema_data: bytes = b"") -> Decoder:
+    """What decodes the CDR bytes of ``type_name`` (one for each topic: it keeps the topic's names): a
+    hand-written reader, else mcap_ros2's decoder generated from the ``ros2msg`` schema; CdrError if neither
+    can, or, when called, if the bytes are not such a message."""
+    reader = READERS.get(type_name)
+    if reader is None:
+        if schema_encoding != "ros2msg" or not schema_data:
+            raise CdrError(f"no reader for {type_name} and no ros2msg schema to generate one from")
+        try:
+            generated = generate_dynamic(type_name, schema_data.decode())[type_name]
+        except Exception as error:  # mcap_ros2 raises plain exceptions of several kinds for a bad schema
+            raise CdrError(f"the schema of {type_name} does not parse: {error}") from None
+        read: Decoder = generated
+    else:
+        read = partial(reader, kept={})
 
     def decode(data: bytes) -> Any:
         try:
@@ -201,17 +215,3 @@ def _checked(read: Decoder, type_name: str) -> Decoder:
             raise CdrError(f"not a valid CDR {type_name} ({len(data)} bytes): {error}") from None
 
     return decode
-
-
-def decoder(type_name: str, schema_encoding: str = "", schema_data: bytes = b"") -> Decoder:
-    """What decodes the CDR bytes of ``type_name``: a hand-written reader, else mcap_ros2's decoder
-    generated from the ``ros2msg`` schema; CdrError if neither can."""
-    read = READERS.get(type_name)
-    if read is None:
-        if schema_encoding != "ros2msg" or not schema_data:
-            raise CdrError(f"no reader for {type_name} and no ros2msg schema to generate one from")
-        try:
-            read = generate_dynamic(type_name, schema_data.decode())[type_name]
-        except Exception as error:  # mcap_ros2 raises plain exceptions of several kinds for a bad schema
-            raise CdrError(f"the schema of {type_name} does not parse: {error}") from None
-    return _checked(read, type_name)

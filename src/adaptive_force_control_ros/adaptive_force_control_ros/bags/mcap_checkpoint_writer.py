@@ -105,6 +105,8 @@ class CheckpointingMcapWriter:
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}
         self._in_data_section: set[tuple[int, int]] = set()  # (opcode, id) of schemas/channels already written
+        #: channels whose definitions are written, while the writer is open (add_message's checks passed)
+        self._defined_channels: set[int] = set()
         self._message_counts: dict[int, int] = {}
         self._message_start_time = 0
         self._message_end_time = 0
@@ -112,7 +114,7 @@ class CheckpointingMcapWriter:
         self._chunk_index_records = bytearray()
         self._metadata_index_records = bytearray()
         self._metadata_count = 0
-        self._chunk_records = RecordBuilder()
+        self._chunk_records = bytearray()
         self._chunk_message_offsets: dict[int, list[tuple[int, int]]] = {}
         self._chunk_start_time = 0
         self._chunk_end_time = 0
@@ -176,37 +178,40 @@ class CheckpointingMcapWriter:
 
         ``publish_time`` defaults to ``log_time``; ``sequence`` to a per-channel counter from 1.
         """
-        if self._closed:
-            raise ValueError(f"{self.path}: writer is closed")
-        channel = self._channels.get(channel_id)
-        if channel is None:
-            raise ValueError(f"unknown channel id {channel_id}")
-        self._write_definitions_once(channel)
+        if channel_id not in self._defined_channels:
+            if self._closed:
+                raise ValueError(f"{self.path}: writer is closed")
+            channel = self._channels.get(channel_id)
+            if channel is None:
+                raise ValueError(f"unknown channel id {channel_id}")
+            self._write_definitions_once(channel)
+            self._defined_channels.add(channel_id)
         count = self._message_counts[channel_id] + 1
         self._message_counts[channel_id] = count
-        if not self._chunk_message_offsets:
+        records = self._chunk_records
+        offsets = self._chunk_message_offsets
+        if not offsets:
             self._chunk_opened_at = time.monotonic()
             self._chunk_start_time = self._chunk_end_time = log_time
-        else:
-            self._chunk_start_time = min(self._chunk_start_time, log_time)
-            self._chunk_end_time = max(self._chunk_end_time, log_time)
-        self._chunk_message_offsets.setdefault(channel_id, []).append((log_time, self._chunk_records.count))
-        records = self._chunk_records
-        records.write(
-            _MESSAGE_HEADER.pack(
-                Opcode.MESSAGE,
-                _MESSAGE_FIELDS_LENGTH + len(data),
-                channel_id,
-                count if sequence is None else sequence,
-                log_time,
-                log_time if publish_time is None else publish_time,
-            )
+        elif log_time < self._chunk_start_time:
+            self._chunk_start_time = log_time
+        elif log_time > self._chunk_end_time:
+            self._chunk_end_time = log_time
+        entries = offsets.get(channel_id)
+        if entries is None:
+            entries = offsets[channel_id] = []
+        entries.append((log_time, len(records)))
+        records += _MESSAGE_HEADER.pack(
+            Opcode.MESSAGE,
+            _MESSAGE_FIELDS_LENGTH + len(data),
+            channel_id,
+            count if sequence is None else sequence,
+            log_time,
+            log_time if publish_time is None else publish_time,
         )
-        records.write(data)
-        if self._chunk_records.count > self.chunk_bytes:
+        records += data
+        if len(records) > self.chunk_bytes or time.monotonic() - self._chunk_opened_at >= self.chunk_seconds:
             self.flush()
-        else:
-            self.flush_if_due()
 
     def flush_if_due(self) -> bool:
         """Flush the open chunk if ``chunk_seconds`` have passed since its first message; True if flushed."""
@@ -219,7 +224,8 @@ class CheckpointingMcapWriter:
         if self._closed or not self._chunk_message_offsets:
             return False
         chunk_start = self._data_end
-        uncompressed = self._chunk_records.end()
+        uncompressed = bytes(self._chunk_records)
+        self._chunk_records = bytearray()
         compressed = self._compressor.compress(uncompressed)
         chunk = Chunk(
             compression="zstd",
@@ -270,6 +276,7 @@ class CheckpointingMcapWriter:
             self.flush()
         finally:
             self._closed = True
+            self._defined_channels.clear()  # so that add_message checks again, and refuses
             os.close(self._fd)
 
     @property
@@ -297,7 +304,7 @@ class CheckpointingMcapWriter:
         schema = self._schemas.get(channel.schema_id)
         for opcode, record in ((Opcode.SCHEMA, schema), (Opcode.CHANNEL, channel)):
             if record is not None and (opcode, record.id) not in self._in_data_section:
-                record.write(self._chunk_records)
+                self._chunk_records += _serialize(record)
                 self._in_data_section.add((opcode, record.id))
 
     def _summary_and_footer(self) -> bytes:

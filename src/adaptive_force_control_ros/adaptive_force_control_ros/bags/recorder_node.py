@@ -15,7 +15,7 @@ Changes made while the run goes on are on ``/parameter_events``, recorded like a
 
 Each topic with publishers and exactly one type gets a raw subscription whose QoS is adapted
 to its publishers (reliable only if all are, transient_local only if all are; keep_last
-1000 so a faster-than-real-time burst is not dropped), a ``ros2msg`` schema with the full
+10000, see SUBSCRIPTION_DEPTH), a ``ros2msg`` schema with the full
 message definition and a ``cdr`` channel whose ``offered_qos_profiles`` metadata holds the
 publishers' QoS in rosbag2's (Jazzy, metadata version 9) YAML form. A message's log and
 publish time are this node's clock at reception (sim time with ``use_sim_time:=true``).
@@ -51,7 +51,11 @@ from adaptive_force_control_ros.nodes.node_runtime import clock_ns, run_node
 from adaptive_force_control_ros.nodes.ros_parameters import declare
 
 NODE_NAME = "recorder"
-SUBSCRIPTION_DEPTH = 1000
+#: messages a topic's subscription holds while the callbacks catch up: the callback takes the bytes
+#: and stores them (a few µs), but a replay at 10x real time sends ~2000 messages/s per topic and on a
+#: busy 2-core machine the recorder fell more than 1000 behind (a replay at 13.6x lost 40 % of them
+#: with 1000, none with 10000: benchmarks/bench_bag_tools.py)
+SUBSCRIPTION_DEPTH = 10000
 FLUSH_CHECKS_PER_CHUNK = 4
 
 PARAMETERS: dict[str, Spec] = {
