@@ -61,14 +61,30 @@ else:  # the tools read bags with mcap_ros2
     def read_and_decode():
         return sum(1 for message in read_ros2_messages(str(args.bag), topics=TOPICS, log_time_order=True)
                    if message.ros_msg is not None)
+in_core = [0.0]
+def timed(method):
+    def call(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return method(*args, **kwargs)
+        finally:
+            in_core[0] += time.perf_counter() - start
+    return call
 bag_rerun.run(args)  # imports, caches and compiled kernels warm
 start = time.perf_counter()
 summary = bag_rerun.run(args)
 seconds = time.perf_counter() - start
+loop_class = bag_rerun.ControlLoop
+for name in ("accept_state", "accept_wrench", "accept_reference", "compute", "watch", "estimates"):
+    setattr(loop_class, name, timed(getattr(loop_class, name)))
+start = time.perf_counter()
+bag_rerun.run(args)
+core = in_core[0] / (time.perf_counter() - start) * seconds  # the share of the ControlLoop's calls
 start = time.perf_counter()
 count = read_and_decode()
 decoding = time.perf_counter() - start
 print(json.dumps({"seconds": seconds, "loop_seconds": summary["rerun_seconds"], "decode_seconds": decoding,
+                  "core_seconds": core,
                   "decoded": count, "samples": summary["rerun_samples"],
                   "max_diff": summary["max_abs_torque_difference"]}))
 """
@@ -141,11 +157,14 @@ def bench_rerun(trees: dict[str, Path], bag: Path, repeats: int, out: Path) -> N
         wall = statistics.median(run["seconds"] for run in timings)
         loop = statistics.median(run["loop_seconds"] for run in timings)
         decoding = statistics.median(run["decode_seconds"] for run in timings)
+        core = statistics.median(run["core_seconds"] for run in timings)
         medians[name] = wall
         print(
-            f"  {name:10s}: {wall:.3f} s, {seconds / wall:6.1f}x real time (of which the input loop {loop:.3f} s); "
-            f"max |d tau| against the recorded commands {timings[-1]['max_diff']:.1e}; reading and decoding "
-            f"the {timings[-1]['decoded']} messages of the inputs and the recorded commands alone: {decoding:.3f} s"
+            f"  {name:10s}: {wall:.3f} s, {seconds / wall:6.1f}x real time (the input loop {loop:.3f} s); "
+            f"in the ControlLoop's calls {core:.3f} s, everything around them {wall - core:.3f} s "
+            f"({seconds / (wall - core):.0f}x real time); reading and decoding the {timings[-1]['decoded']} "
+            f"input and command messages alone {decoding:.3f} s; max |d tau| to the recorded commands "
+            f"{timings[-1]['max_diff']:.1e}"
         )
     if len(medians) == 2:
         print(f"  ratio this tree / yardstick (wall time): {medians['this tree'] / medians['yardstick']:.3f}")

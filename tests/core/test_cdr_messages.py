@@ -44,14 +44,15 @@ def wrench(frame_id: str) -> Any:
     )
 
 
-def trajectory(widths: list[int]) -> Any:
+def trajectory(widths: list[int], alternate: bool = True) -> Any:
+    """Points of the given widths (with ``alternate``, every other point has no accelerations)."""
     point = T["trajectory_msgs/msg/JointTrajectoryPoint"]
     duration = T["builtin_interfaces/msg/Duration"]
     points = [
         point(
             positions=np.arange(width, dtype=float) + index,
             velocities=np.full(width, 0.5 * index),
-            accelerations=np.zeros(width) if index % 2 else np.zeros(0),
+            accelerations=np.zeros(0) if alternate and index % 2 == 0 else np.full(width, -0.25 * index),
             effort=-np.arange(width, dtype=float),
             time_from_start=duration(sec=index, nanosec=5_000_000 * index),
         )
@@ -70,6 +71,10 @@ CASES = {
     "wrench, aligned frame": ("geometry_msgs/msg/WrenchStamped", wrench("ft")),
     "trajectory": ("trajectory_msgs/msg/JointTrajectory", trajectory([3, 3, 3, 1, 0, 3])),
     "no point": ("trajectory_msgs/msg/JointTrajectory", trajectory([])),
+    # points of one shape are unpacked in groups: 8-byte points, 4-byte-aligned ones in pairs, a shape change
+    "uniform points, widths 2": ("trajectory_msgs/msg/JointTrajectory", trajectory([2] * 9 + [3] + [2] * 4, False)),
+    "uniform points, widths 3": ("trajectory_msgs/msg/JointTrajectory", trajectory([3] * 8, False)),
+    "uniform points, widths 1, 0": ("trajectory_msgs/msg/JointTrajectory", trajectory([1] * 7 + [0] * 3, False)),
 }
 
 

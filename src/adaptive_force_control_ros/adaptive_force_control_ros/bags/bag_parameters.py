@@ -17,6 +17,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from adaptive_force_control.configuration.parameters import flatten
+from adaptive_force_control_ros.bags.recorded_qos import load_yaml
 
 PARAMETERS_RECORD = "ros2_parameters"
 
@@ -31,7 +32,12 @@ def recorded_parameters(bag: Path) -> dict[str, dict[str, Any]]:
 
     A node answered more than once (a restart) keeps its latest answer.
     """
-    nodes: dict[str, dict[str, Any]] = {}
+    return {node: _parameters(text) for node, text in _parameter_texts(bag).items()}
+
+
+def _parameter_texts(bag: Path) -> dict[str, str]:
+    """{full node name: its parameters' YAML text} of the bag's parameter records (the latest of each node)."""
+    texts: dict[str, str] = {}
     with Path(bag).open("rb") as stream:
         try:
             records = list(make_reader(stream).iter_metadata())
@@ -39,15 +45,19 @@ def recorded_parameters(bag: Path) -> dict[str, dict[str, Any]]:
             return {}  # no summary (a torn file): no index to find them by
     for record in records:
         if record.name == PARAMETERS_RECORD and "node" in record.metadata:
-            values = yaml.safe_load(record.metadata.get("parameters", "")) or {}
-            nodes[record.metadata["node"]] = values if isinstance(values, dict) else {}
-    return nodes
+            texts[record.metadata["node"]] = record.metadata.get("parameters", "")
+    return texts
+
+
+def _parameters(text: str) -> dict[str, Any]:
+    values = load_yaml(text) or {}
+    return values if isinstance(values, dict) else {}
 
 
 def node_parameters(bag: Path, node: str) -> dict[str, Any] | None:
     """One node's recorded parameters (``node`` with or without the leading ``/``), or None."""
-    wanted = "/" + node.lstrip("/")
-    return recorded_parameters(bag).get(wanted)
+    text = _parameter_texts(bag).get("/" + node.lstrip("/"))
+    return None if text is None else _parameters(text)
 
 
 def parameter_file_text(node: str, parameters: dict[str, Any]) -> str:

@@ -161,8 +161,46 @@ def wrench_stamped(data: bytes, kept: Strings) -> WrenchStamped:
     return WrenchStamped(header, Wrench(force, torque))
 
 
+def _point(data: bytes, at: int) -> tuple[JointTrajectoryPoint, int]:
+    """The trajectory_msgs/msg/JointTrajectoryPoint at ``at`` and the offset after it."""
+    positions, at = _float64s(data, at)
+    velocities, at = _float64s(data, at)
+    accelerations, at = _float64s(data, at)
+    effort, at = _float64s(data, at)
+    at += -at & 3
+    time_from_start = Time(*_TIME.unpack_from(data, at))
+    return JointTrajectoryPoint(positions, velocities, accelerations, effort, time_from_start), at + _TIME.size
+
+
+def _points_layout(widths: tuple[int, ...], at: int, points: int) -> tuple[struct.Struct, list[int]]:
+    """The layout of ``points`` points from ``at`` whose four arrays have ``widths`` elements, and where each
+    array's count is among the values it unpacks (the next value starts the array; a time follows every
+    fourth array)."""
+    parts, counts, position, values = ["<"], [], at, 0
+    for _ in range(points):
+        for width in widths:
+            pad = -position & 3
+            parts.append(f"{pad}xI")
+            position += pad + 4
+            counts.append(values)
+            values += 1 + width
+            if width:
+                pad = -(position - 4) & 7
+                parts.append(f"{pad}x{width}d")
+                position += pad + 8 * width
+        pad = -position & 3
+        parts.append(f"{pad}xiI")
+        position += pad + _TIME.size
+        values += 2
+    return struct.Struct("".join(parts)), counts
+
+
 def joint_trajectory(data: bytes, kept: Strings) -> JointTrajectory:
-    """A trajectory_msgs/msg/JointTrajectory."""
+    """A trajectory_msgs/msg/JointTrajectory.
+
+    Its points usually all have the same widths: after the first point, the points that have its widths
+    are unpacked in groups that take a multiple of 8 bytes (so one layout fits them all), one call for
+    each group, their counts checked; a point of another shape is read on its own."""
     header, at = _header(data)
     joint_names, at = _strings(data, at, kept)
     at += -at & 3
@@ -170,17 +208,24 @@ def joint_trajectory(data: bytes, kept: Strings) -> JointTrajectory:
     at += 4
     if count > len(data) - at:
         raise CdrError(f"a sequence of {count} points at byte {at} cannot fit in {len(data)} bytes")
-    points = []
-    for _ in range(count):
-        positions, at = _float64s(data, at)
-        velocities, at = _float64s(data, at)
-        accelerations, at = _float64s(data, at)
-        effort, at = _float64s(data, at)
-        at += -at & 3
-        points.append(
-            JointTrajectoryPoint(positions, velocities, accelerations, effort, Time(*_TIME.unpack_from(data, at)))
-        )
-        at += _TIME.size
+    points: list[JointTrajectoryPoint] = []
+    while len(points) < count:
+        start = at
+        point, at = _point(data, at)
+        points.append(point)
+        widths = tuple(len(values) for values in point[:4])
+        group = 1 if (at - start) % 8 == 0 else 2
+        layout, counts = _points_layout(widths, at, group)
+        fitting = min((count - len(points)) // group, (len(data) - at) // layout.size)
+        for values in layout.iter_unpack(data[at : at + fitting * layout.size]):
+            if any(values[index] != widths[order % 4] for order, index in enumerate(counts)):
+                break  # another shape: read on one point at a time
+            for first in range(0, len(counts), 4):
+                shape = enumerate(counts[first : first + 4])
+                arrays = [values[index + 1 : index + 1 + widths[order]] for order, index in shape]
+                time_at = counts[first + 3] + 1 + widths[3]
+                points.append(JointTrajectoryPoint(*arrays, Time(values[time_at], values[time_at + 1])))
+            at += layout.size
     return JointTrajectory(header, joint_names, tuple(points))
 
 

@@ -16,25 +16,25 @@ from io import BytesIO
 from pathlib import Path
 from typing import Any
 
-import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Schema, Statistics
 
-try:
-    import lz4.frame as lz4_frame
-except ImportError:  # lz4 chunks are then refused by name
-    lz4_frame = None
-
+from adaptive_force_control_ros.bags.mcap_records import (
+    MESSAGE_HEAD,
+    MESSAGE_INDEX_HEAD,
+    RECORD_HEAD,
+    TIME_OFFSET,
+    ChannelInfo,
+    UnreadableBlockError,
+    chunk_content,
+    indexed_messages,
+    parse_records,
+)
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
-_RECORD_HEAD = struct.Struct("<BQ")  # opcode, body length
-_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
-_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression name length
 _FOOTER_RECORD = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offset start, crc
-_MESSAGE_INDEX_HEAD = struct.Struct("<HI")  # channel id, byte length of the (time, offset) pairs
-_TIME_OFFSET = struct.Struct("<QQ")
 _SUMMARY_RECORDS = {
     Opcode.SCHEMA: Schema,
     Opcode.CHANNEL: Channel,
@@ -54,14 +54,6 @@ class BagError(Exception):
 
 
 @dataclass(frozen=True)
-class ChannelInfo:
-    topic: str
-    message_encoding: str
-    schema_id: int
-    metadata: dict[str, str]
-
-
-@dataclass(frozen=True)
 class Block:
     """Records of one file read together: a chunk, or a run of messages outside chunks."""
 
@@ -76,98 +68,10 @@ class Block:
     message_index_length: int = 0
 
 
-class UnreadableBlockError(Exception):
-    pass
-
-
 def type_name_of(schema_name: str) -> str:
     """``pkg/msg/Type`` from a schema name (``pkg/Type`` gets its ``msg``)."""
     parts = schema_name.split("/")
     return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else schema_name
-
-
-def _decompress(compression: str, data: bytes, size: int, complete: bool) -> bytes:
-    """A chunk's records; of a torn chunk (``complete`` False) as much as decompresses."""
-    if compression == "":
-        return data
-    if compression == "zstd":
-        if complete:
-            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-        try:
-            return zstandard.ZstdDecompressor().decompressobj().decompress(data)
-        except zstandard.ZstdError:
-            return b""
-    if compression == "lz4":
-        if lz4_frame is None:
-            raise UnreadableBlockError("lz4 chunk, but the lz4 package is not installed")
-        if complete:
-            return lz4_frame.decompress(data)
-        try:
-            return lz4_frame.LZ4FrameDecompressor().decompress(data)
-        except RuntimeError:
-            return b""
-    raise UnreadableBlockError(f"unsupported chunk compression {compression!r}")
-
-
-def _chunk_content(body: bytes, complete: bool) -> tuple[int, int, bytes]:
-    """(message start time, end time, records) of a Chunk record's body; UnreadableBlockError if unreadable."""
-    if len(body) < _CHUNK_HEAD.size:
-        return 0, 0, b""
-    start, end, size, crc, name_length = _CHUNK_HEAD.unpack_from(body)
-    data_at = _CHUNK_HEAD.size + name_length + 8
-    if len(body) < data_at:
-        return start, end, b""
-    compression = body[_CHUNK_HEAD.size : data_at - 8].decode("utf-8", errors="replace")
-    (data_length,) = struct.unpack_from("<Q", body, data_at - 8)
-    data = body[data_at : data_at + data_length]
-    if complete and len(data) != data_length:
-        raise UnreadableBlockError(f"chunk data is {len(data)} bytes, its header says {data_length}")
-    try:
-        records = _decompress(compression, data, size, complete)
-    except (zstandard.ZstdError, RuntimeError) as error:
-        raise UnreadableBlockError(f"chunk does not decompress: {error}") from None
-    if complete and crc != 0 and zlib.crc32(records) != crc:
-        raise UnreadableBlockError("chunk CRC mismatch")
-    return start, end, records
-
-
-def _parse_records(
-    buffer: bytes,
-    schemas: dict[int, Schema],
-    channels: dict[int, ChannelInfo],
-    channel_ids: Container[int] | None = None,
-) -> list[tuple[int, int, int, bytes]]:
-    """The messages (log time, publish time, channel id, data) among the complete records of ``buffer``
-    (of the channels ``channel_ids`` only, if given).
-
-    Schema and Channel records met on the way are added to ``schemas`` and ``channels``.
-    """
-    messages = []
-    position, end = 0, len(buffer)
-    while position + _RECORD_HEAD.size <= end:
-        opcode, length = _RECORD_HEAD.unpack_from(buffer, position)
-        body_at = position + _RECORD_HEAD.size
-        position = body_at + length
-        if position > end:
-            break
-        if opcode == Opcode.MESSAGE and length >= _MESSAGE_HEAD.size:
-            channel_id, _, log_time, publish_time = _MESSAGE_HEAD.unpack_from(buffer, body_at)
-            if channel_ids is not None and channel_id not in channel_ids:
-                continue
-            messages.append((log_time, publish_time, channel_id, buffer[body_at + _MESSAGE_HEAD.size : position]))
-        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-            stream = ReadDataStream(BytesIO(buffer[body_at:position]))
-            try:
-                record = Schema.read(stream) if opcode == Opcode.SCHEMA else Channel.read(stream)
-            except (McapError, struct.error, UnicodeDecodeError) as error:
-                raise UnreadableBlockError(f"a {Opcode(opcode).name.lower()} record does not parse: {error}") from None
-            if isinstance(record, Schema):
-                schemas.setdefault(record.id, record)
-            else:
-                channels.setdefault(
-                    record.id, ChannelInfo(record.topic, record.message_encoding, record.schema_id, record.metadata)
-                )
-    return messages
 
 
 class McapFile:
@@ -201,7 +105,7 @@ class McapFile:
         if tail[_FOOTER_RECORD.size :] != MCAP_MAGIC:
             return False
         opcode, length, summary_start, _, summary_crc = _FOOTER_RECORD.unpack_from(tail)
-        if opcode != Opcode.FOOTER or length != _FOOTER_RECORD.size - _RECORD_HEAD.size:
+        if opcode != Opcode.FOOTER or length != _FOOTER_RECORD.size - RECORD_HEAD.size:
             return False
         if not len(MCAP_MAGIC) < summary_start < footer_at:
             return False
@@ -212,10 +116,10 @@ class McapFile:
             return False
         found: dict[type, list[Any]] = {kind: [] for kind in _SUMMARY_RECORDS.values()}
         position = 0
-        while position + _RECORD_HEAD.size <= len(summary):
-            opcode, length = _RECORD_HEAD.unpack_from(summary, position)
-            body = summary[position + _RECORD_HEAD.size : position + _RECORD_HEAD.size + length]
-            position += _RECORD_HEAD.size + length
+        while position + RECORD_HEAD.size <= len(summary):
+            opcode, length = RECORD_HEAD.unpack_from(summary, position)
+            body = summary[position + RECORD_HEAD.size : position + RECORD_HEAD.size + length]
+            position += RECORD_HEAD.size + length
             kind = _SUMMARY_RECORDS.get(opcode)
             if kind is None:
                 continue
@@ -253,16 +157,16 @@ class McapFile:
         stream.seek(position)
         loose: list[tuple[int, int, int]] = []  # (offset, end, log time) of consecutive loose messages
         while True:
-            head = stream.read(_RECORD_HEAD.size)
-            if len(head) < _RECORD_HEAD.size:
+            head = stream.read(RECORD_HEAD.size)
+            if len(head) < RECORD_HEAD.size:
                 self.cut = (
                     f"ends at byte {self.size} without a footer (after the last complete record)"
                     if not head
                     else f"ends at byte {self.size} inside a record header at byte {position}"
                 )
                 break
-            opcode, length = _RECORD_HEAD.unpack(head)
-            record_end = position + _RECORD_HEAD.size + length
+            opcode, length = RECORD_HEAD.unpack(head)
+            record_end = position + RECORD_HEAD.size + length
             if opcode not in _KNOWN_OPCODES and opcode < _USER_OPCODES:
                 self.cut = f"has an unreadable record (opcode {opcode:#04x}) at byte {position}; reading stops there"
                 break
@@ -272,13 +176,13 @@ class McapFile:
                 break
             if opcode in _LOOSE_RECORDS:
                 body = stream.read(length)
-                if opcode == Opcode.MESSAGE and length >= _MESSAGE_HEAD.size:
-                    channel_id, _, log_time, _ = _MESSAGE_HEAD.unpack_from(body)
+                if opcode == Opcode.MESSAGE and length >= MESSAGE_HEAD.size:
+                    channel_id, _, log_time, _ = MESSAGE_HEAD.unpack_from(body)
                     loose.append((position, record_end, log_time))
                     self.message_counts[channel_id] = self.message_counts.get(channel_id, 0) + 1
                 else:
                     try:
-                        _parse_records(head + body, self.schemas, self.channels)
+                        parse_records(head + body, self.schemas, self.channels)
                     except UnreadableBlockError as error:
                         self.cut = f"has an unreadable record at byte {position} ({error}); reading stops there"
                         break
@@ -299,7 +203,7 @@ class McapFile:
         available = stream.read()
         where = (
             f"ends at byte {self.size} inside a record that starts at byte {position} "
-            f"and needs {_RECORD_HEAD.size + length} bytes"
+            f"and needs {RECORD_HEAD.size + length} bytes"
         )
         if opcode != Opcode.CHUNK:
             return where
@@ -309,8 +213,8 @@ class McapFile:
     def _add_chunk(self, offset: int, record: bytes, complete: bool) -> int:
         """Register the chunk record at ``offset`` as a block; count its messages; their number."""
         try:
-            start, end, records = _chunk_content(record[_RECORD_HEAD.size :], complete)
-            messages = _parse_records(records, self.schemas, self.channels)
+            start, end, records = chunk_content(record[RECORD_HEAD.size :], complete)
+            messages = parse_records(records, self.schemas, self.channels)
         except UnreadableBlockError as error:
             self._warn(f"{self.path}: skipping the chunk at byte {offset}: {error}")
             return 0
@@ -345,10 +249,38 @@ class McapFile:
             raise UnreadableBlockError(f"only {len(data)} of its {block.length} bytes are in the file")
         try:
             if block.is_chunk:
-                _, _, data = _chunk_content(data[_RECORD_HEAD.size :], block.complete)
-            return _parse_records(data, self.schemas, self.channels, channel_ids)
+                _, _, data = chunk_content(data[RECORD_HEAD.size :], block.complete)
+                if channel_ids is not None and block.message_index and block.complete:
+                    indexed = indexed_messages(data, self._indexed_offsets(block, channel_ids), channel_ids)
+                    if indexed is not None:
+                        return indexed
+            return parse_records(data, self.schemas, self.channels, channel_ids)
         except struct.error as error:
             raise UnreadableBlockError(f"malformed records: {error}") from None
+
+    def _indexed_offsets(self, block: Block, channel_ids: Container[int]) -> list[int] | None:
+        """Where the messages of ``channel_ids`` are among the chunk's records, in record order, from the
+        chunk's message index; None if the index is not what the summary says."""
+        first = min(block.message_index.values())
+        with self.path.open("rb") as stream:
+            stream.seek(first)
+            index = stream.read(block.message_index_length)
+        offsets: list[int] = []
+        for channel_id, at in block.message_index.items():
+            if channel_id not in channel_ids:
+                continue
+            position = at - first
+            if position + RECORD_HEAD.size + MESSAGE_INDEX_HEAD.size > len(index):
+                return None
+            opcode, _ = RECORD_HEAD.unpack_from(index, position)
+            indexed_channel, pairs_length = MESSAGE_INDEX_HEAD.unpack_from(index, position + RECORD_HEAD.size)
+            pairs_at = position + RECORD_HEAD.size + MESSAGE_INDEX_HEAD.size
+            pairs = index[pairs_at : pairs_at + pairs_length]
+            if opcode != Opcode.MESSAGE_INDEX or indexed_channel != channel_id or len(pairs) % TIME_OFFSET.size:
+                return None
+            offsets += [offset for _, offset in TIME_OFFSET.iter_unpack(pairs)]
+        offsets.sort()
+        return offsets
 
     def block_times(self, block: Block) -> list[tuple[int, int]]:
         """(log time, channel id) of every message of ``block``, from its message index where it has one."""
@@ -360,14 +292,14 @@ class McapFile:
             index = stream.read(block.message_index_length)
         times = []
         position = 0
-        while position + _RECORD_HEAD.size + _MESSAGE_INDEX_HEAD.size <= len(index):
-            opcode, length = _RECORD_HEAD.unpack_from(index, position)
-            body_at = position + _RECORD_HEAD.size
+        while position + RECORD_HEAD.size + MESSAGE_INDEX_HEAD.size <= len(index):
+            opcode, length = RECORD_HEAD.unpack_from(index, position)
+            body_at = position + RECORD_HEAD.size
             position = body_at + length
             if opcode != Opcode.MESSAGE_INDEX:
                 continue
-            channel_id, pairs_length = _MESSAGE_INDEX_HEAD.unpack_from(index, body_at)
-            pairs_at = body_at + _MESSAGE_INDEX_HEAD.size
+            channel_id, pairs_length = MESSAGE_INDEX_HEAD.unpack_from(index, body_at)
+            pairs_at = body_at + MESSAGE_INDEX_HEAD.size
             pairs = index[pairs_at : pairs_at + pairs_length]
-            times += [(log_time, channel_id) for log_time, _ in _TIME_OFFSET.iter_unpack(pairs)]
+            times += [(log_time, channel_id) for log_time, _ in TIME_OFFSET.iter_unpack(pairs)]
         return times

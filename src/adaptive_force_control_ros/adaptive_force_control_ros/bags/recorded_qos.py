@@ -31,6 +31,8 @@ _FOXY_INFINITE = {(0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF), divmod(INF
 #: bag knows its depth keeps it: it is how many messages a late subscriber receives. (Fast DDS
 #: reports no depth of remote publishers, so bags recorded from its graphs say 0, unknown.)
 PLAYBACK_DEPTH = 1000
+#: PyYAML's safe loader in C (libyaml; a tenth of the pure-Python one's time), where the wheel has it
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 # rmw enum values of metadata versions < 9
 _HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
@@ -131,13 +133,18 @@ def qos_from_mapping(entry: Any, where: str, base: RecordedQos = DEFAULT_OFFER) 
     return replace(base, **changes)
 
 
+def load_yaml(text: str | bytes) -> Any:
+    """``yaml.safe_load`` of the bag's metadata texts, with libyaml's parser."""
+    return yaml.load(text, Loader=_SAFE_LOADER)
+
+
 def parse_offered_qos_profiles(value: Any, where: str) -> list[RecordedQos]:
     """The profiles of an ``offered_qos_profiles`` entry: YAML text, a list of mappings, or empty."""
     if value is None or value == "":
         return []
     if isinstance(value, bytes | str):
         try:
-            value = yaml.safe_load(value)
+            value = load_yaml(value)
         except yaml.YAMLError as error:
             raise QosError(f"{where}: offered_qos_profiles is not YAML: {error}") from None
         if value is None:
