@@ -1,7 +1,7 @@
 """The bag tools against a yardstick checkout, in the same run: prints, asserts nothing.
 
     .venv/bin/python benchmarks/bench_bag_tools.py --yardstick CHECKOUT [--bag RUN.mcap] [--repeats N]
-                                                   [--rates 10,20,40,80,0] [--skip-recorder] [--keep DIR]
+                                                   [--rates 10,15,20,0] [--skip-rerun] [--skip-recorder] [--keep DIR]
 
 Without ``--bag`` it records a 10 s lockstep run of the baseline scenario with ``./run.sh`` (this
 tree). Each tree's code runs in a fresh interpreter of this venv with its ``src/*`` first on
@@ -23,6 +23,7 @@ import argparse
 import json
 import os
 import random
+import re
 import statistics
 import subprocess
 import sys
@@ -37,6 +38,8 @@ sys.path[:0] = [str(ROOT / "src" / "adaptive_force_control"), str(ROOT / "src" /
 from mcap.reader import make_reader  # noqa: E402
 
 NOT_PLAYED = ("/clock", "/rosout", "/parameter_events")
+#: the player's summary: what it achieved
+ACHIEVED = re.compile(r"\d+ messages/s, [0-9.]+x real time")
 #: runs in a fresh interpreter with a tree's sources first on the path: the re-run's wall time
 RERUN_CODE = """
 import argparse, json, sys, time
@@ -185,7 +188,8 @@ def record_replay(
     tree: Path, bag: Path, topics: list[str], rate: float, total: int, out: Path
 ) -> tuple[Path, str, float | None]:
     """This tree's player at ``rate`` into ``tree``'s recorder; the new bag, the player's summary line and how
-    long after the player's end the recorder's file held all ``total`` messages (None: not within 20 s)."""
+    long after the player's exit (it waits for its subscribers' acknowledgements) the recorder's file held all
+    ``total`` messages (None: not within 20 s)."""
     env = ros_env(tree)
     recorded = out / "recorded.mcap"
     recorder_module = (
@@ -220,8 +224,8 @@ def record_replay(
     finally:
         recorder.send_signal(2)
         recorder.wait(timeout=60)
-    played = [line for line in (out / "player.log").read_text().splitlines() if "x real time" in line]
-    return recorded, (played[-1].split(": ")[-1] if played else "no summary"), caught_up
+    played = ACHIEVED.findall((out / "player.log").read_text())
+    return recorded, (played[-1] if played else "no summary"), caught_up
 
 
 def lost(source: dict[str, list[bytes]], recorded: dict[str, list[bytes]]) -> dict[str, int]:
@@ -260,7 +264,7 @@ def bench_recorder(trees: dict[str, Path], bag: Path, rates: list[float], out: P
             label = "as fast as it plays" if rate == 0 else f"{rate:g}x"
             verdict = "nothing lost" if not missing else f"LOST {sum(missing.values())}: {missing}"
             if caught_up is not None:
-                verdict += f"; all in the file {caught_up:.2f} s after the player's end (chunks: 0.5 s)"
+                verdict += f"; all in the file {caught_up:.2f} s after the player's exit"
             print(f"  {name:10s} at {label:19s} (player: {played}): {verdict}")
             if missing:
                 done.add(name)
@@ -275,8 +279,9 @@ def main() -> None:
     parser.add_argument("--yardstick", type=Path, default=None, help="another checkout to time beside this tree")
     parser.add_argument("--bag", type=Path, default=None, help="a recorded run (default: record a 10 s run)")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--rates", default="10,20,40,80,0", help="playback rates for the recorder, ascending")
+    parser.add_argument("--rates", default="10,15,20,0", help="playback rates for the recorder, ascending")
     parser.add_argument("--skip-recorder", action="store_true")
+    parser.add_argument("--skip-rerun", action="store_true")
     parser.add_argument("--keep", type=Path, default=None, help="keep bags and logs in this folder")
     args = parser.parse_args()
     out = args.keep or Path(tempfile.mkdtemp(prefix="bench_bag_tools_"))
@@ -284,7 +289,8 @@ def main() -> None:
     trees = {"this tree": ROOT, **({"yardstick": args.yardstick.resolve()} if args.yardstick else {})}
     bag = args.bag or record_run(out / "run")
     print(f"bag: {bag} ({bag_seconds(bag):.1f} s); trees: " + ", ".join(f"{k} {v}" for k, v in trees.items()))
-    bench_rerun(trees, bag, args.repeats, out)
+    if not args.skip_rerun:
+        bench_rerun(trees, bag, args.repeats, out)
     if not args.skip_recorder:
         bench_recorder(trees, bag, [float(rate) for rate in args.rates.split(",")], out)
     print(f"bags and logs in {out}")

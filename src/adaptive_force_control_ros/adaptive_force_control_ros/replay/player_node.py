@@ -50,7 +50,7 @@ from adaptive_force_control_ros.replay.playback_timing import (
     event_time_ns,
     with_clock_ticks,
 )
-from adaptive_force_control_ros.replay.publishers import create_publishers, rclpy_qos
+from adaptive_force_control_ros.replay.publishers import create_publishers, rclpy_qos, wait_for_acknowledgements
 
 NODE_NAME = "player"
 WAIT_CHECK_PERIOD = 0.05
@@ -382,6 +382,8 @@ class PlayerNode(StoppableNode):
         )
 
     def close(self) -> None:
+        """The summary, once the subscribers have what was sent (or ACKNOWLEDGE_TIMEOUT passed)."""
+        wait_for_acknowledgements(self, [topic.publisher for topic in self._played.values()] + [self._clock_publisher])
         self.get_logger().info(self.summary())
 
 

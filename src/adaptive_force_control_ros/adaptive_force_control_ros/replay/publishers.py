@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 from rclpy.duration import Duration
@@ -20,6 +21,9 @@ from rclpy.qos import (
 from adaptive_force_control_ros.bags.recorded_qos import RecordedQos
 from adaptive_force_control_ros.bags.recorder_node import message_class
 from adaptive_force_control_ros.replay.plan import TopicPlan
+
+#: wall seconds the player waits at its end for its reliable subscribers to acknowledge what it sent
+ACKNOWLEDGE_TIMEOUT = 10.0
 
 
 @dataclass
@@ -62,3 +66,21 @@ def create_publishers(node: Node, plans: list[TopicPlan]) -> dict[str, PlayedTop
         note = f"; {plan.qos_note}" if plan.qos_note else ""
         log.info(f"publishing {plan.name}{renamed} [{plan.type_name}] ({plan.qos.describe()}{note})")
     return played
+
+
+def wait_for_acknowledgements(node: Node, publishers: list[Publisher | None]) -> list[str]:
+    """Wait until every reliable subscriber has acknowledged what ``publishers`` sent (what a process that
+    exits sooner has not yet delivered is lost), at most ACKNOWLEDGE_TIMEOUT s in all; warn of (and return)
+    the topics still waiting then."""
+    deadline = time.monotonic() + ACKNOWLEDGE_TIMEOUT
+    waiting = []
+    for publisher in publishers:
+        left = Duration(seconds=max(0.0, deadline - time.monotonic()))
+        if publisher is not None and not publisher.wait_for_all_acked(left):
+            waiting.append(publisher.topic_name)
+    if waiting:
+        node.get_logger().warning(
+            f"{', '.join(waiting)}: not all acknowledged by their subscribers within {ACKNOWLEDGE_TIMEOUT:g} s; "
+            "a subscriber that is too slow may lack the last messages"
+        )
+    return waiting
