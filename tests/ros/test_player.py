@@ -48,6 +48,7 @@ from adaptive_force_control_ros.bags.recorded_qos import (
 )
 from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml
 from adaptive_force_control_ros.replay.playback_timing import ClockTick, PlaybackClock, with_clock_ticks
+from adaptive_force_control_ros.replay.publishers import ACKNOWLEDGE_TIMEOUT
 from support.polling import poll_until
 from support.ros_probe import ProbeNode
 from support.ros_processes import ROOT, isolated_env, start_module, stop
@@ -562,6 +563,32 @@ def test_start_offset_duration_topics_and_remap_select_exactly(tmp_path: Path) -
     clock_ns = [c.sec * 1_000_000_000 + c.nanosec for c in clock]
     assert clock_ns[0] == T0 + 500 * MS and clock_ns[-1] == T0 + 1000 * MS and clock_ns == sorted(clock_ns)
     assert "publishing /a as /renamed" in log.read_text()
+
+
+def test_the_player_waits_for_acknowledgements_and_names_the_topics_never_acknowledged(tmp_path: Path) -> None:
+    """A reliable subscriber that stops (its process SIGSTOPped) acknowledges nothing: the player waits
+    ACKNOWLEDGE_TIMEOUT for it before exiting, then names the topic in a warning; a running one is waited for
+    until it has everything (the 10x record-play-record test of test_bag_rerun)."""
+    bag = tmp_path / "bag.mcap"
+    string_bag(bag, ("/a",), seconds=1.0)
+    env = isolated_env()
+    recorder_log = tmp_path / "recorder.log"
+    output = tmp_path / "stopped.mcap"
+    with running(RECORDER, ["--ros-args", "-p", f"output:={output}"], env, recorder_log) as recorder:
+        log = tmp_path / "player.log"
+        args = [str(bag), "--rate", "0", "--wait-for-subscribers", "1", "--no-clock", "--start-paused"]
+        player = start_module(PLAYER, args, env, log)
+        poll_until(lambda: "paused: call ~/resume" in log.read_text(), "the player to see the recorder", 30.0)
+        recorder.send_signal(signal.SIGSTOP)
+        try:
+            with listening(env, {}) as listener:
+                assert listener.call(Trigger, "/player/resume", Trigger.Request()).success
+            assert player.wait(timeout=60) == 0, log.read_text()
+        finally:
+            recorder.send_signal(signal.SIGCONT)
+    text = log.read_text()
+    assert f"/a: not all acknowledged by their subscribers within {ACKNOWLEDGE_TIMEOUT:g} s" in text, text
+    assert "] [player]: played 101 messages" in text
 
 
 @pytest.mark.realtime
