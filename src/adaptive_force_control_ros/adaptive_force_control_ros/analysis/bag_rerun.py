@@ -6,7 +6,8 @@ controller node runs, built from the controller's parameters as the bag recorded
 (``bag_parameters``), or from a scenario file, with any ``--set`` changes on top. Run-time
 parameter changes of the controller recorded on /parameter_events are applied at their
 log time (unless ``--set`` fixes that key). The watchdog is checked every 10 ms of the
-bag's clock, as the node's timer does.
+bag's clock, as the node's timer does. The bag is read with ``bags.bag_reading`` and its
+messages decoded by ``bags.cdr_messages`` (no ROS runtime needed).
 
 OPEN LOOP: the plant does not answer the re-run's commands. The states are the recorded
 ones; a changed controller's commands are what it would have commanded at those states,
@@ -143,7 +144,7 @@ def rerun(
     started = time.perf_counter()
     bag = open_bag(bag) if not isinstance(bag, Bag) else bag
     decoders = {topic: bag.decoder(topic, type_name) for topic, type_name in INPUT_TYPES.items() if topic in bag.topics}
-    for message in bag.messages(decoders):
+    for message in bag.messages(list(decoders)):
         topic, msg, now = message.topic, decoders[message.topic](message.data), message.log_time_ns
         if topic == PARAMETER_EVENTS_TOPIC:
             if msg.node == node:
