@@ -1,11 +1,12 @@
-"""The fast core against the general one and against the numbers it had before it was made fast.
+"""The compiled core against the general path and against the numbers it had before it was made fast.
 
-The SCARA and the semicircle return their matrices from scalar closed forms and share one
-evaluation among x, J, dJ/dt (and r, J_x, dJ_x/dt); the general path is the one every other
-model and surface takes: M, C, g as beta-weighted sums of the per-parameter bases of (40),
-and the separate kinematics methods. Both must agree to 1e-12 on random states and, through
-a whole closed loop, to 1e-10; every shipped scenario must reproduce the numbers recorded
-before the speed work (tests/data/reference_runs.json).
+The SCARA's compiled kernels (models.model_kernels) write M, C qd, Y and x, J, dJ/dt in closed
+form, and the controller runs its whole step in one compiled call for it; the general path is
+the one every model without a kernel kind takes (a URDF arm): M, C, g as beta-weighted sums of
+the per-parameter bases of (40), and the controller's step split around the model's Python
+terms. Both must agree to 1e-12 on random states and, through a whole closed loop, to 1e-10;
+every shipped scenario must reproduce the numbers recorded before the speed work
+(tests/data/reference_runs.json).
 """
 
 from __future__ import annotations
@@ -44,19 +45,13 @@ UNSTABLE_COMPARISON_END = {"gf_1": 0.8}
 
 
 class GeneralScara(ScaraRobot):
-    """The SCARA through the general path: the bases of (40) and separate kinematics calls."""
+    """The SCARA through the general path: the bases of (40), no kernel kind (the controller's split step)."""
 
+    kernel_kind = None
     inertia = RobotModel.inertia
     coriolis = RobotModel.coriolis
     bias_forces = RobotModel.bias_forces
     regressor = RobotModel.regressor
-    kinematics = RobotModel.kinematics
-
-
-class GeneralSemicircle(Semicircle):
-    """The semicircle through the general path: separate r, J_x and dJ_x/dt."""
-
-    task_frame = ConstraintSurface.task_frame
 
 
 def random_states(count: int, seed: int = 3) -> list[tuple[np.ndarray, ...]]:
@@ -74,8 +69,6 @@ def test_scara_closed_forms_equal_the_weighted_bases():
         np.testing.assert_allclose(fast.coriolis(q, qd, beta), general.coriolis(q, qd, beta), rtol=0, atol=1e-12)
         np.testing.assert_allclose(fast.bias_forces(q, qd, beta), general.bias_forces(q, qd, beta), rtol=0, atol=1e-12)
         np.testing.assert_allclose(fast.regressor(q, qd, a, qd), general.regressor(q, qd, a, qd), rtol=0, atol=1e-12)
-        for together, apart in zip(fast.kinematics(q, qd), general.kinematics(q, qd), strict=True):
-            np.testing.assert_array_equal(together, apart)
 
 
 def test_scara_shared_kinematics_match_finite_differences():
@@ -92,13 +85,11 @@ def test_scara_shared_kinematics_match_finite_differences():
         np.testing.assert_allclose(jacobian_dot, rate, atol=1e-7 * (1.0 + np.abs(qd).max()))
 
 
-def test_semicircle_task_frame_equals_its_separate_methods_and_finite_differences():
-    fast, general, h = Semicircle(0.5), GeneralSemicircle(0.5), 1e-6
+def test_semicircle_task_frame_matches_finite_differences():
+    fast, h = Semicircle(0.5), 1e-6
     rng = np.random.default_rng(5)
     for _ in range(100):
         x, xd = rng.uniform(-1.0, 1.0, 2), rng.normal(0.0, 1.0, 2)
-        for together, apart in zip(fast.task_frame(x, xd), general.task_frame(x, xd), strict=True):
-            np.testing.assert_array_equal(together, apart)
         _, task_jacobian, task_jacobian_dot = fast.task_frame(x, xd)
         columns = [(fast.task_coordinates(x + h * e) - fast.task_coordinates(x - h * e)) / (2 * h) for e in np.eye(2)]
         np.testing.assert_allclose(task_jacobian, np.column_stack(columns), rtol=1e-6, atol=1e-7)
@@ -131,7 +122,7 @@ def test_closed_loop_on_the_fast_path_equals_the_general_path(name):
     radius = build_surface(scenario.plant).radius
     samples = 400  # 2 s: the motion starts, friction reverses, the estimates move
     torques_fast = closed_loop_torques(scenario, fast, Semicircle(radius), samples)
-    torques_general = closed_loop_torques(scenario, general, GeneralSemicircle(radius), samples)
+    torques_general = closed_loop_torques(scenario, general, Semicircle(radius), samples)
     np.testing.assert_allclose(torques_fast, torques_general, rtol=0, atol=1e-10)
 
 
@@ -160,13 +151,13 @@ def test_conditioned_inverse_refuses_exactly_below_the_threshold(size):
         a = u @ np.diag(singular_values) @ vt
         smallest = np.linalg.svd(a, compute_uv=False)[-1]
         threshold = smallest * rng.choice([0.5, 0.999, 1.001, 2.0, 1e-3])
-        inverse, reported = small_linalg.conditioned_inverse(a, threshold)
+        inverse, reported, regular = small_linalg.conditioned_inverse(a, threshold)
         if smallest >= threshold:
-            assert inverse is not None and threshold <= reported <= smallest * (1 + 1e-6)
+            assert regular and threshold <= reported <= smallest * (1 + 1e-6)
             np.testing.assert_allclose(inverse @ a, np.eye(size), atol=1e-6 / smallest)
         else:
-            assert inverse is None and reported == pytest.approx(smallest, rel=1e-6)
-    assert small_linalg.conditioned_inverse(np.zeros((size, size)), 1e-6)[0] is None
+            assert not regular and reported == pytest.approx(smallest, rel=1e-6)
+    assert not small_linalg.conditioned_inverse(np.zeros((size, size)), 1e-6)[2]
 
 
 def test_a_run_without_diagnostics_has_every_other_series_unchanged():

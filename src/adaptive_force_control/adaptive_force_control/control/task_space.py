@@ -62,8 +62,8 @@ def task_kinematics(
     xd = jacobian @ qd
     r, task_jacobian, task_jacobian_dot = surface.task_frame(x, xd)
     jq = task_jacobian @ jacobian
-    jq_inv, smallest = small_linalg.conditioned_inverse(jq, min_singular_value)
-    if jq_inv is None:
+    jq_inv, smallest, regular = small_linalg.conditioned_inverse(jq, min_singular_value)
+    if not regular:
         raise SingularJacobianError(
             f"J_q is singular at q = {np.round(q, 6).tolist()} "
             f"(smallest singular value {smallest:.3g} < {min_singular_value:.3g})"

@@ -30,6 +30,11 @@ class RobotModel(ABC):
     parameter_names: tuple[str, ...]
     #: x = [tool point position (this many entries, 2 planar or 3 spatial); tool orientation coordinates]
     position_dimension: int
+    #: the model's kind for the compiled kernels (models.model_kernels), None when it has none
+    #: (a URDF arm: pinocchio computes its terms; such a model's Python methods are its implementation)
+    kernel_kind: int | None = None
+    #: the float64 parameter array the kernels take with kernel_kind (empty without a kind)
+    kernel_parameters: np.ndarray = np.zeros(0)
 
     @abstractmethod
     def inertia_basis(self, q: np.ndarray) -> np.ndarray:

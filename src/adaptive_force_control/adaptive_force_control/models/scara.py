@@ -6,7 +6,19 @@ import math
 
 import numpy as np
 
+from adaptive_force_control.models.model_kernels import (
+    SCARA,
+    model_bias_forces,
+    model_inertia,
+    model_kinematics,
+    model_regressor,
+)
 from adaptive_force_control.models.robot_model import ELBOW_BRANCHES, RobotModel
+
+
+def _floats(values: np.ndarray) -> np.ndarray:
+    """``values`` as a float64 array (one kernel signature whatever the caller passes)."""
+    return np.asarray(values, dtype=np.float64)
 
 
 class ScaraRobot(RobotModel):
@@ -27,12 +39,18 @@ class ScaraRobot(RobotModel):
         if self.l1 <= 0.0 or self.l2 <= 0.0:
             raise ValueError(f"link lengths must be positive, got {link_lengths}")
         self.base = np.array(base_position, dtype=float)
+        #: the model's parameters for the compiled kernels (models.model_kernels), SCARA_PARAMETERS
+        self.kernel_parameters = np.array([self.l1, self.l2, *self.base.tolist()])
         #: g(q) = 0 in the horizontal plane: the closed forms skip it unless a subclass gives one
         self._horizontal = type(self).gravity_basis is ScaraRobot.gravity_basis
 
-    # The matrices of (40) below come from scalar closed forms: for a 2-joint arm numpy's cost is
-    # per call, not per entry, so each is one array built from floats. The per-parameter bases
-    # are (40) as written; inertia, coriolis and bias_forces are the same sums, written out.
+    @property
+    def kernel_kind(self) -> int | None:
+        """models.model_kernels.SCARA; None for a subclass that adds gravity (the kernel knows g = 0 only)."""
+        return SCARA if self._horizontal else None
+
+    # The per-parameter bases are (40) as written; inertia, bias_forces, the regressor and the
+    # kinematics are the same sums written out, compiled in models.model_kernels.
 
     def inertia_basis(self, q: np.ndarray) -> np.ndarray:
         c2 = math.cos(q[1])
@@ -55,9 +73,7 @@ class ScaraRobot(RobotModel):
 
     def inertia(self, q: np.ndarray, beta: np.ndarray) -> np.ndarray:
         """M(q) of (40): sum_i beta_i M_i(q)."""
-        b0, b1, b2 = beta.tolist()
-        coupling = b0 * math.cos(q[1])
-        return np.array([[2.0 * coupling + b2, coupling + b1], [coupling + b1, b1]])
+        return model_inertia(SCARA, self.kernel_parameters, _floats(q), _floats(beta))
 
     def coriolis(self, q: np.ndarray, qd: np.ndarray, beta: np.ndarray) -> np.ndarray:
         """C(q, qd) of (40): sum_i beta_i C_i(q, qd)."""
@@ -67,68 +83,30 @@ class ScaraRobot(RobotModel):
 
     def bias_forces(self, q: np.ndarray, qd: np.ndarray, beta: np.ndarray) -> np.ndarray:
         """C(q, qd) qd + g(q) of (40) (g = 0 in the horizontal plane, unless gravity_basis says otherwise)."""
-        h = float(beta[0]) * math.sin(q[1])
-        qd1, qd2 = qd.tolist()
-        coriolis = np.array([-h * qd2 * (2.0 * qd1 + qd2), h * qd1 * qd1])
+        coriolis = model_bias_forces(SCARA, self.kernel_parameters, _floats(q), _floats(qd), _floats(beta))
         return coriolis if self._horizontal else coriolis + self.gravity(q, beta)
 
     def regressor(
         self, q: np.ndarray, qd: np.ndarray, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool = True
     ) -> np.ndarray:
         """Y(q, qd, a, w) of (40) in closed form: the bases above applied to a and w, plus g_i if asked."""
-        c2, s2 = math.cos(q[1]), math.sin(q[1])
-        qd1, qd2 = qd.tolist()
-        a1, a2 = acceleration.tolist()
-        w1, w2 = velocity.tolist()
-        y = np.array(
-            [
-                [2.0 * c2 * a1 + c2 * a2 - s2 * (qd2 * w1 + (qd1 + qd2) * w2), a2, a1],
-                [c2 * a1 + s2 * qd1 * w1, a1 + a2, 0.0],
-            ]
+        y = model_regressor(
+            SCARA, self.kernel_parameters, _floats(q), _floats(qd), _floats(acceleration), _floats(velocity), gravity
         )
         return y + self.gravity_basis(q).T if gravity and not self._horizontal else y
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
-        return self._position(*self._angles(q))
+        return self.kinematics(q, np.zeros(2))[0]
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        return self._jacobian(*self._angles(q))
+        return self.kinematics(q, np.zeros(2))[1]
 
     def jacobian_dot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        return self._jacobian_dot(*self._angles(q), qd)
+        return self.kinematics(q, qd)[2]
 
     def kinematics(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x, J and dJ/dt from one evaluation of the joint angles' sines and cosines."""
-        angles = self._angles(q)
-        return self._position(*angles), self._jacobian(*angles), self._jacobian_dot(*angles, qd)
-
-    @staticmethod
-    def _angles(q: np.ndarray) -> tuple[float, float, float, float]:
-        """sin q1, cos q1, sin(q1 + q2), cos(q1 + q2)."""
-        q1, q2 = q.tolist()
-        return math.sin(q1), math.cos(q1), math.sin(q1 + q2), math.cos(q1 + q2)
-
-    def _position(self, s1: float, c1: float, s12: float, c12: float) -> np.ndarray:
-        bx, by = self.base.tolist()
-        return np.array([bx + (self.l1 * c1 + self.l2 * c12), by + (self.l1 * s1 + self.l2 * s12)])
-
-    def _jacobian(self, s1: float, c1: float, s12: float, c12: float) -> np.ndarray:
-        return np.array(
-            [
-                [-self.l1 * s1 - self.l2 * s12, -self.l2 * s12],
-                [self.l1 * c1 + self.l2 * c12, self.l2 * c12],
-            ]
-        )
-
-    def _jacobian_dot(self, s1: float, c1: float, s12: float, c12: float, qd: np.ndarray) -> np.ndarray:
-        qd1, qd2 = qd.tolist()
-        w12 = qd1 + qd2
-        return np.array(
-            [
-                [-self.l1 * c1 * qd1 - self.l2 * c12 * w12, -self.l2 * c12 * w12],
-                [-self.l1 * s1 * qd1 - self.l2 * s12 * w12, -self.l2 * s12 * w12],
-            ]
-        )
+        return model_kinematics(SCARA, self.kernel_parameters, _floats(q), _floats(qd))
 
     def tool_rotation(self, q: np.ndarray) -> np.ndarray:
         """The tool frame's x axis points along link 2, at angle q1 + q2 from the task frame's x."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from adaptive_force_control.surfaces.spatial import SpatialSurface, orthonormal_frame
+from adaptive_force_control.surfaces.surface_kernels import PLANE
 
 
 class Plane(SpatialSurface):
@@ -15,6 +16,8 @@ class Plane(SpatialSurface):
     and normalised and t2 = n x t1. Both r_f and r_p are affine in p, so J_x is constant.
     """
 
+    kernel_kind = PLANE
+
     def __init__(self, point: np.ndarray, normal: np.ndarray, first_tangent: np.ndarray, orientation_count: int):
         frame = orthonormal_frame(normal, first_tangent, ("normal", "first_tangent"))
         super().__init__(point, frame, orientation_count, "point")
@@ -23,18 +26,6 @@ class Plane(SpatialSurface):
     def normal(self) -> np.ndarray:
         """Unit normal n, pointing to the free side."""
         return self.frame[0]
-
-    def local_coordinates(self, d: np.ndarray) -> np.ndarray:
-        return d.copy()
-
-    def local_jacobian(self, d: np.ndarray) -> np.ndarray:
-        return np.eye(3)
-
-    def local_jacobian_dot(self, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
-        return np.zeros((3, 3))
-
-    def local_point(self, surface_coordinates: np.ndarray) -> np.ndarray:
-        return np.concatenate([[0.0], surface_coordinates])
 
     def surface_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """The whole plane: no bound on the in-plane coordinates."""

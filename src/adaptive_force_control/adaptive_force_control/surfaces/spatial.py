@@ -74,80 +74,31 @@ def orthonormal_frame(primary: np.ndarray, secondary: np.ndarray, names: tuple[s
 class SpatialSurface(ConstraintSurface):
     """One surface phi(p) = 0 in space, its two motion coordinates, and theta passed through.
 
-    Subclasses give r_f, r_p (position part) and their derivatives in the local frame
-    coordinates d = E (p - o).
+    Subclasses name their kind of surfaces.surface_kernels (which writes r_f, r_p and their
+    derivatives in the local frame coordinates d = E (p - o)), their radius (0 for a plane)
+    and their chart's domain.
     """
 
     position_dimension = 3
     constraint_count = 1
 
-    def __init__(self, origin: np.ndarray, frame: np.ndarray, orientation_count: int, origin_name: str):
+    def __init__(
+        self, origin: np.ndarray, frame: np.ndarray, orientation_count: int, origin_name: str, radius: float = 0.0
+    ):
         #: o, the local frame's origin in task-frame coordinates
         self.origin = finite_vector(origin, origin_name)
         #: rows: the local frame's axes in task-frame coordinates
         self.frame = frame
         self.orientation_count = checked_orientation_count(orientation_count)
         self.dimension = 3 + self.orientation_count
-
-    @abstractmethod
-    def local_coordinates(self, d: np.ndarray) -> np.ndarray:
-        """[phi; psi_1; psi_2] at local position d."""
-
-    @abstractmethod
-    def local_jacobian(self, d: np.ndarray) -> np.ndarray:
-        """d[phi; psi_1; psi_2]/dd, shape (3, 3)."""
-
-    @abstractmethod
-    def local_jacobian_dot(self, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
-        """Time derivative of local_jacobian along dd = d(d)/dt."""
-
-    @abstractmethod
-    def local_point(self, surface_coordinates: np.ndarray) -> np.ndarray:
-        """The local position d on the surface with [psi_1; psi_2] = surface_coordinates."""
+        #: [orientation_count, o, E (row major), R], see surfaces.surface_kernels
+        self.kernel_parameters = np.concatenate(
+            [[float(self.orientation_count)], self.origin, np.ravel(self.frame), [float(radius)]]
+        ).astype(np.float64)
 
     @abstractmethod
     def surface_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Bounds of [psi_1; psi_2], the domain of the surface chart."""
-
-    def local_position(self, x: np.ndarray) -> np.ndarray:
-        """d = E (p - o)."""
-        return self.frame @ (x[:3] - self.origin)
-
-    def task_coordinates(self, x: np.ndarray) -> np.ndarray:
-        """r = [phi; psi_1; psi_2; theta] of (4)."""
-        return self._coordinates(self.local_position(x), x)
-
-    def task_jacobian(self, x: np.ndarray) -> np.ndarray:
-        """J_x of (6): the position block d[phi; psi]/dd E, identity on theta."""
-        return self._jacobian(self.local_position(x))
-
-    def task_jacobian_dot(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
-        """dJ_x/dt along xd: only the position block varies."""
-        return self._jacobian_dot(self.local_position(x), xd)
-
-    def task_frame(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """r, J_x and dJ_x/dt from one local position d."""
-        d = self.local_position(x)
-        return self._coordinates(d, x), self._jacobian(d), self._jacobian_dot(d, xd)
-
-    def _coordinates(self, d: np.ndarray, x: np.ndarray) -> np.ndarray:
-        return np.concatenate([self.local_coordinates(d), x[3:]])
-
-    def _jacobian(self, d: np.ndarray) -> np.ndarray:
-        jacobian = np.eye(self.dimension)
-        jacobian[:3, :3] = self.local_jacobian(d) @ self.frame
-        return jacobian
-
-    def _jacobian_dot(self, d: np.ndarray, xd: np.ndarray) -> np.ndarray:
-        jacobian_dot = np.zeros((self.dimension, self.dimension))
-        jacobian_dot[:3, :3] = self.local_jacobian_dot(d, self.frame @ xd[:3]) @ self.frame
-        return jacobian_dot
-
-    def point(self, motion_coordinates: np.ndarray) -> np.ndarray:
-        """x on the surface with r_p = motion_coordinates: the surface point, theta passed through."""
-        motion_coordinates = np.asarray(motion_coordinates, dtype=float)
-        position = self.origin + self.frame.T @ self.local_point(motion_coordinates[:2])
-        return np.concatenate([position, motion_coordinates[2:]])
 
     def motion_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """The surface chart's domain, then (-pi, pi) roll, (-pi/2, pi/2) pitch, (-pi, pi) yaw."""
