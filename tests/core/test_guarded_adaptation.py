@@ -19,7 +19,6 @@ from adaptive_force_control.configuration.plant_builders import build_plant
 from adaptive_force_control.configuration.robot_builders import build_model, build_surface
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
 from adaptive_force_control.configuration.trajectory_builders import build_trajectory
-from adaptive_force_control.control import controller as controller_module
 from adaptive_force_control.control.controller import AdaptiveForceMotionController, Measurement
 from adaptive_force_control.control.estimates import ESTIMATOR_LAW, EstimateBounds, project_onto_bounds
 from adaptive_force_control.runners.experiment import run
@@ -75,24 +74,13 @@ class UnboundedController(AdaptiveForceMotionController):
 
 
 def test_inactive_bounds_are_the_gradient_law_bit_for_bit(monkeypatch):
-    """Finite bounds the estimates never reach go through the projection at every step and change
-    nothing; the default infinite bounds skip it altogether (it could not move anything)."""
+    """Finite bounds the estimates never reach change nothing (the compiled step projects every
+    Euler step; infinite bounds can never move an estimate)."""
     wide = {"parameter_lower_bound": [-1e6] * 3, "parameter_upper_bound": [1e6] * 3}
     wide |= {"friction_lower_bound": [0.0], "friction_upper_bound": [1e6]}
     scenario = load_scenario(BASELINE)
-    projections = []
-    original = controller_module.project_onto_bounds
-
-    def counted(*args):
-        projections.append(1)
-        return original(*args)
-
-    monkeypatch.setattr(controller_module, "project_onto_bounds", counted)
     bounded = run(override_scenario(scenario, {"controller": wide}))
-    steps = len(bounded.time) - 1
-    assert len(projections) == 2 * steps  # beta_hat and mu_hat went through the projection at every step
     default = run(scenario)
-    assert len(projections) == 2 * steps  # infinite bounds never entered it
 
     monkeypatch.setattr(controller_builders, "AdaptiveForceMotionController", UnboundedController)
     unbounded = run(scenario)

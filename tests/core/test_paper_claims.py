@@ -4,15 +4,17 @@ The tolerances are those of claims.py; the mutation tests below show that a wron
 or a missing term in the law breaks at least one of them.
 """
 
-import dataclasses
+import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from adaptive_force_control.analysis.claims import PAPER_SCENARIOS, evaluate_claims, run_data
 from adaptive_force_control.configuration.scenario import load_scenario
-from adaptive_force_control.control import controller as controller_module
-from adaptive_force_control.runners.experiment import run, run_many
+from adaptive_force_control.runners.experiment import run_many
 
 TRUE_BETA = np.array([0.363, 0.353, 3.694])
 
@@ -75,52 +77,74 @@ def test_numbers_the_claims_rest_on(paper_runs):
     assert not any(paper_runs[name].metrics["diverged"] for name in PAPER_SCENARIOS if name != "gf_1")
 
 
-def claims_with(monkeypatch, names, **replacements):
-    for attribute, replacement in replacements.items():
-        monkeypatch.setattr(controller_module, attribute, replacement)
-    runs = {}
-    for name in names:
-        result = run(scenario(name))
-        runs[name] = run_data(result.series, result.reversals, result.fault_time)
-    return {claim.key: claim for claim in evaluate_claims(runs, TRUE_BETA)}
+#: runs in a fresh interpreter with NUMBA_DISABLE_JIT=1, where the step kernels are plain Python that
+#: look their callees up at call time: one term of the one implementation is mutated, then the claims
+#: are evaluated on the named scenarios (their full 10 s) and printed as {claim: reproduced}
+MUTATED_RUN = """
+import json, sys
+import numpy as np
+from adaptive_force_control.analysis.claims import evaluate_claims, run_data
+from adaptive_force_control.compiled import INTERPRETED
+from adaptive_force_control.configuration.scenario import load_scenario
+from adaptive_force_control.control import step_kernels
+from adaptive_force_control.runners.experiment import run
+assert INTERPRETED
+mutation, names, true_beta = sys.argv[1], sys.argv[2].split(","), np.array(json.loads(sys.argv[3]))
+if mutation == "friction_sign":
+    friction_regressor = step_kernels.friction_regressor
+    step_kernels.friction_regressor = lambda *args: -friction_regressor(*args)
+elif mutation == "no_coriolis":
+    # C(q, dq) of (1) left out of every regressor, and dJ_q/dt = 0: no C(r, dr)
+    model_regressor, task_terms = step_kernels.model_regressor, step_kernels.task_terms
+    step_kernels.model_regressor = lambda kind, p, q, qd, a, w, g: model_regressor(kind, p, q, qd, a, 0.0 * w, g)
+    def without_jq_dot(*args):
+        xd, r, rd, jx, jq, jq_inv, jq_dot, regular, smallest = task_terms(*args)
+        return xd, r, rd, jx, jq, jq_inv, 0.0 * jq_dot, regular, smallest
+    step_kernels.task_terms = without_jq_dot
+elif mutation == "b_m_prime_sign":
+    # B'_m = -[0; M_21 K_f] of (11) with the sign flipped: the K_f lambda term of Y_beta's other rows
+    arguments = step_kernels.parameter_regressor_arguments
+    step_kernels.parameter_regressor_arguments = lambda z_r, z_v, kf, nf: arguments(z_r, z_v, kf, -nf)
+elif mutation != "none":
+    raise SystemExit(f"unknown mutation {mutation}")
+runs = {}
+for name in names:
+    result = run(load_scenario(f"config/scenarios/{name}.yaml"))
+    runs[name] = run_data(result.series, result.reversals, result.fault_time)
+print(json.dumps({claim.key: bool(claim.reproduced) for claim in evaluate_claims(runs, true_beta)}))
+"""
 
 
-def test_a_wrong_friction_sign_breaks_the_friction_claim(monkeypatch):
-    original = controller_module.friction_regressor
-    claims = claims_with(monkeypatch, ["baseline"], friction_regressor=lambda *a: -original(*a))
-    assert not claims["friction_estimate"].reproduced
+def claims_with(mutation: str, names: list[str]) -> dict[str, bool]:
+    """Which claims the named scenarios reproduce with ``mutation`` applied to the controller's step."""
+    process = subprocess.run(
+        [sys.executable, "-c", MUTATED_RUN, mutation, ",".join(names), json.dumps(TRUE_BETA.tolist())],
+        env={**os.environ, "NUMBA_DISABLE_JIT": "1"},
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert process.returncode == 0, process.stderr
+    return json.loads(process.stdout.strip().splitlines()[-1])
 
 
-class WithoutCoriolis:
-    """The controller's model with C(q, dq) of (1) left out of every regressor (with dJ_q = 0: no C(r, dr))."""
-
-    def __init__(self, model):
-        self.model = model
-
-    def regressor(self, q, qd, acceleration, velocity, gravity=True):
-        return self.model.regressor(q, qd, acceleration, 0.0 * velocity, gravity)
+def test_the_unmutated_interpreted_step_reproduces_the_claims_the_mutations_break():
+    """The mutation runs below are interpreted: unmutated, that path reproduces every claim they look at."""
+    claims = claims_with("none", ["baseline", "no_adaptation"])
+    assert claims["friction_estimate"] and claims["force_tracking"] and claims["adaptation_helps"]
+    assert claims["reversal_jump"]
 
 
-def test_a_missing_coriolis_term_breaks_the_tracking_claims(monkeypatch):
-    original = controller_module.parameter_regressor
-
-    def without_coriolis(model, kin, *rest):
-        still = dataclasses.replace(kin, joint_task_jacobian_dot=0.0 * kin.joint_task_jacobian_dot)
-        return original(WithoutCoriolis(model), still, *rest)
-
-    claims = claims_with(monkeypatch, ["baseline", "no_adaptation"], parameter_regressor=without_coriolis)
-    assert not (claims["force_tracking"].reproduced and claims["adaptation_helps"].reproduced)
+def test_a_wrong_friction_sign_breaks_the_friction_claim():
+    assert not claims_with("friction_sign", ["baseline"])["friction_estimate"]
 
 
-def test_a_wrong_sign_of_b_m_prime_breaks_a_claim(monkeypatch):
+def test_a_missing_coriolis_term_breaks_the_tracking_claims():
+    claims = claims_with("no_coriolis", ["baseline", "no_adaptation"])
+    assert not (claims["force_tracking"] and claims["adaptation_helps"])
+
+
+def test_a_wrong_sign_of_b_m_prime_breaks_a_claim():
     """B'_m = -[0; M_21 K_f] of (11) with the sign flipped."""
-    original = controller_module.parameter_regressor
-
-    def flipped(model, kin, z_r, z_v, force_gain, normal_force):
-        b_m_prime = original(model, kin, 0 * z_r, 0 * z_v, force_gain, normal_force) - original(
-            model, kin, 0 * z_r, 0 * z_v, force_gain, 0 * normal_force
-        )
-        return original(model, kin, z_r, z_v, force_gain, normal_force) - 2 * b_m_prime
-
-    claims = claims_with(monkeypatch, ["baseline"], parameter_regressor=flipped)
-    assert not (claims["friction_estimate"].reproduced and claims["reversal_jump"].reproduced)
+    claims = claims_with("b_m_prime_sign", ["baseline"])
+    assert not (claims["friction_estimate"] and claims["reversal_jump"])

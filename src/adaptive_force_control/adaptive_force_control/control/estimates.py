@@ -8,6 +8,8 @@ from functools import cached_property
 
 import numpy as np
 
+from adaptive_force_control.compiled import kernel
+
 
 @dataclass(frozen=True)
 class EstimateBounds:
@@ -20,6 +22,13 @@ class EstimateBounds:
     def confines(self) -> bool:
         """False when every bound is infinite: projecting onto the box then never moves an estimate."""
         return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+
+def bounds_or_unbounded(bounds: EstimateBounds | None, size: int) -> EstimateBounds:
+    """``bounds`` as float arrays, or the unbounded box (every bound infinite) when there are none."""
+    if bounds is None:
+        return EstimateBounds(np.full(size, -np.inf), np.full(size, np.inf))
+    return EstimateBounds(np.array(bounds.lower, dtype=float), np.array(bounds.upper, dtype=float))
 
 
 #: the adaptation law: the paper's gradient law, which propagates no covariance
@@ -51,6 +60,21 @@ class EstimatorState:
     frozen: bool  # held at run time by freeze_adaptation
 
 
+@kernel
+def project_onto_box(
+    estimate: np.ndarray, lower: np.ndarray, upper: np.ndarray, adapted: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The projection of project_onto_bounds on arrays: (projected copy, which components moved)."""
+    projected = estimate.copy()
+    moved = np.zeros(estimate.shape[0], dtype=np.bool_)
+    for i in range(estimate.shape[0]):
+        if adapted[i] and estimate[i] < lower[i]:
+            projected[i], moved[i] = lower[i], True
+        elif adapted[i] and estimate[i] > upper[i]:
+            projected[i], moved[i] = upper[i], True
+    return projected, moved
+
+
 def project_onto_bounds(
     estimate: np.ndarray, bounds: EstimateBounds, adapted: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -60,7 +84,9 @@ def project_onto_bounds(
     component, so the box's nearest point is the componentwise clip, whatever the gains.
     Components not adapted are returned untouched.
     """
-    moved = adapted & ((estimate < bounds.lower) | (estimate > bounds.upper))
-    if not moved.any():
-        return estimate, moved
-    return np.where(moved, np.clip(estimate, bounds.lower, bounds.upper), estimate), moved
+    return project_onto_box(
+        np.asarray(estimate, dtype=np.float64),
+        np.asarray(bounds.lower, dtype=np.float64),
+        np.asarray(bounds.upper, dtype=np.float64),
+        np.asarray(adapted, dtype=np.bool_),
+    )
