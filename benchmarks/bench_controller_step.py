@@ -28,12 +28,17 @@ SCENARIOS = {"SCARA": "baseline.yaml", "UR5": "ur5_table.yaml"}
 CODE = """
 import json, sys, time
 import numpy as np
-from adaptive_force_control.configuration.controller_builders import build_controller
-from adaptive_force_control.configuration.plant_builders import build_plant
-from adaptive_force_control.configuration.robot_builders import build_model, build_surface
-from adaptive_force_control.configuration.scenario import load_scenario
-from adaptive_force_control.configuration.trajectory_builders import build_trajectory
 from adaptive_force_control.control.controller import Measurement
+try:
+    from adaptive_force_control.configuration.controller_builders import build_controller
+    from adaptive_force_control.configuration.plant_builders import build_plant
+    from adaptive_force_control.configuration.robot_builders import build_model, build_surface
+    from adaptive_force_control.configuration.scenario import load_scenario
+    from adaptive_force_control.configuration.trajectory_builders import build_trajectory
+except ImportError:  # a checkout from before the configuration package (7e93cc3)
+    from adaptive_force_control.scenario import (
+        build_controller, build_model, build_plant, build_surface, build_trajectory, load_scenario,
+    )
 scenario = load_scenario(sys.argv[1])
 seconds = float(sys.argv[2])
 model, surface = build_model(scenario.plant), build_surface(scenario.plant)

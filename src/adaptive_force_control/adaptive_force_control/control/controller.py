@@ -105,6 +105,7 @@ class AdaptiveForceMotionController:
         self._layout = StepLayout(surface.dimension, self.m, k)
         self._memory_slices = self._layout.memory_slices()
         self._output_slices = tuple(self._layout.output_slices().values())
+        self._torque_slice = self._output_slices[0]
         initial_parameters = np.asarray(parameter_estimate, dtype=float)
         initial_friction = np.asarray(friction_estimate, dtype=float)
         #: the state the step kernels update in place (control.step_layout)
@@ -250,44 +251,10 @@ class AdaptiveForceMotionController:
         return self._output(out, q)
 
     def _output(self, out: np.ndarray, q: np.ndarray) -> ControlOutput:
-        """The torque and signals, views of this sample's fresh output array."""
-        (
-            torque,
-            normal_force,
-            constraint,
-            force_error,
-            integral,
-            motion,
-            motion_velocity,
-            motion_error,
-            motion_error_rate,
-            s,
-            beta,
-            mu,
-            slip,
-            task_torque,
-            jq_inv,
-            _,
-            _,
-        ) = (out[part] for part in self._output_slices)
+        """The torque and signals: views of this sample's fresh output array."""
         g = self.gains
-        signals = ControllerSignals(
-            normal_force=normal_force,
-            constraint=constraint,
-            force_error=force_error,
-            force_error_integral=integral,
-            motion=motion,
-            motion_velocity=motion_velocity,
-            motion_error=motion_error,
-            motion_error_rate=motion_error_rate,
-            sliding_vector=s,
-            parameter_estimate=beta,
-            friction_estimate=mu,
-            slip=slip,
-            task_torque=task_torque,
-            inertia_diagnostic=(self.model, q, jq_inv, beta, g.force_gain, g.force_feedback_gain),
-        )
-        return ControlOutput(torque, signals)
+        signals = ControllerSignals(out, self._output_slices, (self.model, q, g.force_gain, g.force_feedback_gain))
+        return ControlOutput(out[self._torque_slice], signals)
 
     def warm_up(self) -> None:
         """Compile (or load from the cache) every kernel a step uses, leaving the controller's state untouched.

@@ -38,37 +38,72 @@ class ControllerGains:
     friction_adaptation_gain: np.ndarray  # Gamma_mu (m)
 
 
-@dataclass(slots=True)
+#: the entries of the controller step's output array, in order (control.step_kernels.OUTPUT_SIZES: their sizes)
+OUTPUT_NAMES = (
+    "torque",
+    "normal_force",
+    "constraint",
+    "force_error",
+    "force_error_integral",
+    "motion",
+    "motion_velocity",
+    "motion_error",
+    "motion_error_rate",
+    "sliding_vector",
+    "parameter_estimate",
+    "friction_estimate",
+    "slip",
+    "task_torque",
+    "joint_task_jacobian_inv",
+    "status",
+    "sigma",
+)
+
+
+def _entry(name: str, meaning: str) -> property:
+    """A signal: its slice of the sample's output array (a view, taken on access)."""
+    index = OUTPUT_NAMES.index(name)
+    return property(lambda signals: signals.values[signals.slices[index]], doc=meaning)
+
+
 class ControllerSignals:
     """The controller's internal state at one sample, for logging.
 
-    The arrays are the controller's own for this sample, never changed afterwards (the next
-    sample makes new ones): read them, copy them to keep changing them.
+    Each signal is a view of ``values``, the step kernel's output array of this sample (its
+    layout: OUTPUT_NAMES, ``slices``), taken when it is read. The array is the controller's own
+    for this sample, never changed afterwards (the next sample makes a new one): read it, copy
+    it to keep changing it.
     """
 
-    normal_force: np.ndarray  # lambda, from the measured force
-    constraint: np.ndarray  # r_f: 0 on the surface
-    force_error: np.ndarray  # e_f = lambda - lambda_d
-    force_error_integral: np.ndarray  # int e_f
-    motion: np.ndarray  # r_p
-    motion_velocity: np.ndarray  # dr_p/dt
-    motion_error: np.ndarray  # e_p = r_p - r_pd
-    motion_error_rate: np.ndarray  # de_p/dt
-    sliding_vector: np.ndarray  # s of (18)
-    parameter_estimate: np.ndarray  # beta_hat used for this sample's torque
-    friction_estimate: np.ndarray  # mu_hat used for this sample's torque
-    slip: np.ndarray  # sgn(dr_p) used in Y_mu
-    task_torque: np.ndarray  # T_r of (22)
-    #: what q_sigma_min is computed from, when it is asked for: model, q, J_q^-1 (flat), beta_hat, K_f, G_f
-    inertia_diagnostic: tuple
+    __slots__ = ("inertia_diagnostic", "slices", "values")
+
+    def __init__(self, values: np.ndarray, slices: tuple[slice, ...], inertia_diagnostic: tuple):
+        self.values = values
+        self.slices = slices
+        #: what q_sigma_min is computed from besides ``values``, when it is asked for: model, q, K_f, G_f
+        self.inertia_diagnostic = inertia_diagnostic
+
+    normal_force = _entry("normal_force", "lambda, from the measured force")
+    constraint = _entry("constraint", "r_f: 0 on the surface")
+    force_error = _entry("force_error", "e_f = lambda - lambda_d")
+    force_error_integral = _entry("force_error_integral", "int e_f")
+    motion = _entry("motion", "r_p")
+    motion_velocity = _entry("motion_velocity", "dr_p/dt")
+    motion_error = _entry("motion_error", "e_p = r_p - r_pd")
+    motion_error_rate = _entry("motion_error_rate", "de_p/dt")
+    sliding_vector = _entry("sliding_vector", "s of (18)")
+    parameter_estimate = _entry("parameter_estimate", "beta_hat used for this sample's torque")
+    friction_estimate = _entry("friction_estimate", "mu_hat used for this sample's torque")
+    slip = _entry("slip", "sgn(dr_p) used in Y_mu")
+    task_torque = _entry("task_torque", "T_r of (22)")
 
     @property
     def q_sigma_min(self) -> float:
         """Smallest singular value of Q (27), evaluated with the estimates (computed on each access)."""
-        model, q, jq_inv_flat, parameter_estimate, force_gain, force_feedback_gain = self.inertia_diagnostic
+        model, q, force_gain, force_feedback_gain = self.inertia_diagnostic
         n = len(q)
-        jq_inv = jq_inv_flat.reshape(n, n)
-        inertia_estimate = jq_inv.T @ model.inertia(q, parameter_estimate) @ jq_inv
+        jq_inv = self.values[self.slices[OUTPUT_NAMES.index("joint_task_jacobian_inv")]].reshape(n, n)
+        inertia_estimate = jq_inv.T @ model.inertia(q, self.parameter_estimate) @ jq_inv
         zero_friction_error = np.zeros((n, len(force_gain)))
         return small_linalg.smallest_singular_value(
             q_matrix(inertia_estimate, inertia_estimate, zero_friction_error, force_gain, force_feedback_gain)

@@ -61,18 +61,18 @@ class EstimatorState:
 
 
 @kernel
-def project_onto_box(
-    estimate: np.ndarray, lower: np.ndarray, upper: np.ndarray, adapted: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """The projection of project_onto_bounds on arrays: (projected copy, which components moved)."""
-    projected = estimate.copy()
-    moved = np.zeros(estimate.shape[0], dtype=np.bool_)
+def project_in_place(
+    estimate: np.ndarray, lower: np.ndarray, upper: np.ndarray, adapted: np.ndarray, moves: np.ndarray
+) -> None:
+    """The projection of project_onto_bounds in place: the adapted components (``adapted`` nonzero)
+    outside [lower, upper] are set to the nearer bound, and ``moves`` counts one for each of them."""
     for i in range(estimate.shape[0]):
-        if adapted[i] and estimate[i] < lower[i]:
-            projected[i], moved[i] = lower[i], True
-        elif adapted[i] and estimate[i] > upper[i]:
-            projected[i], moved[i] = upper[i], True
-    return projected, moved
+        if adapted[i] != 0 and estimate[i] < lower[i]:
+            estimate[i] = lower[i]
+            moves[i] += 1
+        elif adapted[i] != 0 and estimate[i] > upper[i]:
+            estimate[i] = upper[i]
+            moves[i] += 1
 
 
 def project_onto_bounds(
@@ -84,9 +84,8 @@ def project_onto_bounds(
     component, so the box's nearest point is the componentwise clip, whatever the gains.
     Components not adapted are returned untouched.
     """
-    return project_onto_box(
-        np.asarray(estimate, dtype=np.float64),
-        np.asarray(bounds.lower, dtype=np.float64),
-        np.asarray(bounds.upper, dtype=np.float64),
-        np.asarray(adapted, dtype=np.bool_),
-    )
+    projected = np.array(estimate, dtype=np.float64)
+    moves = np.zeros(len(projected), dtype=np.int64)
+    lower, upper = np.asarray(bounds.lower, dtype=np.float64), np.asarray(bounds.upper, dtype=np.float64)
+    project_in_place(projected, lower, upper, np.asarray(adapted, dtype=np.float64), moves)
+    return projected, moves > 0

@@ -15,7 +15,7 @@ import numpy as np
 
 from adaptive_force_control import small_linalg
 from adaptive_force_control.compiled import kernel
-from adaptive_force_control.control.estimates import project_onto_box
+from adaptive_force_control.control.estimates import project_in_place
 from adaptive_force_control.control.task_space_kernels import (
     assembled_parameter_regressor,
     friction_regressor,
@@ -53,18 +53,14 @@ def _integrate(memory: np.ndarray, counts: np.ndarray, bounds: np.ndarray, setti
     if memory[flags + 3] != 0.0:
         return
     if memory[flags + 1] != 0.0:
-        beta = memory[m : m + k] + interval * memory[pending + m : pending + m + k]
-        adapted = settings[SETTINGS_HEAD:] != 0.0
-        beta, moved = project_onto_box(beta, bounds[:k], bounds[k : 2 * k], adapted)
-        memory[m : m + k] = beta
-        for i in range(k):
-            counts[i] += moved[i]
+        for i in range(m, m + k):
+            memory[i] = memory[i] + interval * memory[pending + i]
+        project_in_place(memory[m : m + k], bounds[:k], bounds[k : 2 * k], settings[SETTINGS_HEAD:], counts[:k])
     if memory[flags + 2] != 0.0:
-        mu = memory[m + k : 2 * m + k] + interval * memory[pending + m + k : pending + 2 * m + k]
-        mu, moved = project_onto_box(mu, bounds[2 * k : 2 * k + m], bounds[2 * k + m :], np.ones(m, dtype=np.bool_))
-        memory[m + k : 2 * m + k] = mu
-        for i in range(m):
-            counts[k + i] += moved[i]
+        for i in range(m + k, 2 * m + k):
+            memory[i] = memory[i] + interval * memory[pending + i]
+        always = np.ones(m)
+        project_in_place(memory[m + k : 2 * m + k], bounds[2 * k : 2 * k + m], bounds[2 * k + m :], always, counts[k:])
 
 
 @kernel
@@ -115,30 +111,42 @@ def step_front(
     empty = np.zeros(n)
     if not regular:
         return out, False, jq, jq_inv, empty, np.zeros((n, m)), empty, empty, empty, empty
-    force_gain = gains[:m]
-    motion_gain = gains[2 * m : 2 * m + p]
     normal_force = normal_component(task_jacobian[:m], force)
-    motion_error = r[m:] - ref_motion
-    motion_error_rate = rd[m:] - ref_velocity
-    force_error = normal_force - ref_normal_force
-    # (18) s = [K_f int e_f; de_p + D e_p], (19) reference velocity and acceleration.
-    integral = memory[:m].copy()
-    s = np.empty(n)
+    # (18) s = [K_f int e_f; de_p + D e_p], (19) reference velocity and acceleration, written into out
+    at_s = n + 4 * m + 4 * p
+    s = out[at_s : at_s + n]
     z_r = np.empty(n)
     z_v = np.empty(n)
-    s[:m] = force_gain * integral
-    s[m:] = motion_error_rate + motion_gain * motion_error
-    z_r[:m] = -s[:m]
-    z_r[m:] = ref_velocity - motion_gain * motion_error
-    z_v[:m] = force_gain * ref_normal_force
-    z_v[m:] = ref_acceleration - motion_gain * motion_error_rate
+    for i in range(m):
+        out[n + i] = normal_force[i]
+        out[n + m + i] = r[i]
+        out[n + 2 * m + i] = normal_force[i] - ref_normal_force[i]
+        out[n + 3 * m + i] = memory[i]
+        s[i] = gains[i] * memory[i]
+        z_r[i] = -s[i]
+        z_v[i] = gains[i] * ref_normal_force[i]
+    for j in range(p):
+        motion_error = r[m + j] - ref_motion[j]
+        motion_error_rate = rd[m + j] - ref_velocity[j]
+        gain = gains[2 * m + j]
+        out[n + 4 * m + j] = r[m + j]
+        out[n + 4 * m + p + j] = rd[m + j]
+        out[n + 4 * m + 2 * p + j] = motion_error
+        out[n + 4 * m + 3 * p + j] = motion_error_rate
+        s[m + j] = motion_error_rate + gain * motion_error
+        z_r[m + j] = ref_velocity[j] - gain * motion_error
+        z_v[m + j] = ref_acceleration[j] - gain * motion_error_rate
+    force_gain = gains[:m]
     u1, w1, u2, w2 = parameter_regressor_arguments(z_r, z_v, force_gain, normal_force)
     a1, v1 = joint_regressor_arguments(jq_inv, jq_dot, u1, w1)
     a2, v2 = joint_regressor_arguments(jq_inv, jq_dot, u2, w2)
     # slip: sgn(dr_p), or the last sliding direction at rest when asked to hold it
     last = memory.shape[0] - MEMORY_FLAGS - p
     slip = slip_direction(rd[m:], settings[3])
-    if np.any(slip != 0.0):
+    sliding = False
+    for j in range(p):
+        sliding = sliding or slip[j] != 0.0
+    if sliding:
         memory[last : last + p] = slip
     elif settings[2] != 0.0:
         slip = memory[last : last + p].copy()
@@ -151,20 +159,13 @@ def step_front(
     else:
         y_mu = friction_regressor(surface_kind, surface_params, x, slip, task_jacobian, task_jacobian_inv, normal_force)
         friction_torque = small_linalg.matvec(y_mu, memory[m + k : 2 * m + k])
-    at = _put(out, n, normal_force)
-    at = _put(out, at, r[:m])
-    at = _put(out, at, force_error)
-    at = _put(out, at, integral)
-    at = _put(out, at, r[m:])
-    at = _put(out, at, rd[m:])
-    at = _put(out, at, motion_error)
-    at = _put(out, at, motion_error_rate)
-    at = _put(out, at, s)
-    at = _put(out, at, memory[m : m + k])
+    at = _put(out, at_s + n, memory[m : m + k])
     at = _put(out, at, memory[m + k : 2 * m + k])
     at = _put(out, at, slip)
     at += n
-    out[at : at + n * n] = jq_inv.ravel()
+    for i in range(n):
+        for j in range(n):
+            out[at + n * i + j] = jq_inv[i, j]
     return out, True, jq, jq_inv, friction_torque, y_mu, a1, v1, a2, v2
 
 

@@ -16,30 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from adaptive_force_control.control import step_kernels
-from adaptive_force_control.control.controller_types import ControllerGains, FrictionCompensation
+from adaptive_force_control.control.controller_types import OUTPUT_NAMES, ControllerGains, FrictionCompensation
 from adaptive_force_control.control.estimates import EstimateBounds
 from adaptive_force_control.control.step_kernels import MEMORY_FLAGS, OUTPUT_SIZES
-
-#: names of the output entries, in order (OUTPUT_SIZES gives their lengths)
-OUTPUT_NAMES = (
-    "torque",
-    "normal_force",
-    "constraint",
-    "force_error",
-    "force_error_integral",
-    "motion",
-    "motion_velocity",
-    "motion_error",
-    "motion_error_rate",
-    "sliding_vector",
-    "parameter_estimate",
-    "friction_estimate",
-    "slip",
-    "task_torque",
-    "joint_task_jacobian_inv",
-    "status",
-    "sigma",
-)
 
 
 @dataclass(frozen=True)

@@ -215,5 +215,12 @@ def normal_component(normals: np.ndarray, force: np.ndarray) -> np.ndarray:
 
     The friction part of (3) is tangent to the surface (D F_t = 0), so it drops out.
     """
-    gram = small_linalg.matmul(normals, np.ascontiguousarray(normals.T))
+    m, n = normals.shape
+    gram = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            total = 0.0
+            for p in range(n):
+                total += normals[i, p] * normals[j, p]
+            gram[i, j] = total
     return small_linalg.solve_vector(gram, small_linalg.matvec(normals, force))
