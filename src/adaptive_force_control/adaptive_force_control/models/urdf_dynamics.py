@@ -46,6 +46,11 @@ class JointSpaceDynamics:
         self.free_model.gravity = pin.Motion.Zero()
         self.data = self.model.createData()
         self.free_data = self.free_model.createData()
+        #: a copy whose gravity is set to 4 s g for each regressor evaluation (see physical_regressor)
+        self.scaled_model = pin.Model(self.model)
+        self.scaled_data = self.scaled_model.createData()
+        self._gravity = np.array(self.model.gravity.linear)
+        self._zero3 = np.zeros(3)
         self.dof = self.model.nv
         self._zero = np.zeros(self.dof)
         self.physical_names, self._blocks, self._singles = self._physical_names()
@@ -167,22 +172,27 @@ class JointSpaceDynamics:
     def physical_regressor(
         self, q: np.ndarray, qd: np.ndarray, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool
     ) -> np.ndarray:
-        """Y_pi with Y_pi pi = M(q) a + C(q, qd) w [+ g(q)] (Property 3), shape (n, 10 n).
+        """Y_pi with Y_pi pi = M(q) a + C(q, qd) w [+ g(q)] (Property 3), shape (n, 10 n), in two pinocchio calls.
 
-        pinocchio's C satisfies C(q, v) w = C(q, w) v, so C(q, qd) w = [h(qd + s w) - h(qd - s w)] / (4 s)
-        with h(v) = C(q, v) v; s = |qd| / |w| keeps both arguments of the same size.
+        pinocchio's C satisfies C(q, v) w = C(q, w) v, so with h(v) = C(q, v) v and s = |qd| / |w|
+        (both arguments of the same size) C(q, qd) w = [h(qd + s w) - h(qd - s w)] / (4 s); and
+        pinocchio's regressor Y(q, v, a) (Y pi = M a + h(v) + g) is linear in a and in the gravity
+        vector, so [Y(q, qd + s w, 4 s a; gravity 4 s g) - Y(q, qd - s w, 0; no gravity)] / (4 s) is Y_pi.
         """
-        model, data = (self.model, self.data) if gravity else (self.free_model, self.free_data)
-        y = pin.computeJointTorqueRegressor(model, data, q, self._zero, acceleration)
         speed_squared, size_squared = qd @ qd, velocity @ velocity
-        if speed_squared > 0.0 and size_squared > 0.0:
-            s = math.sqrt(speed_squared / size_squared)
-            scaled = s * velocity
+        if not (speed_squared > 0.0 and size_squared > 0.0):
+            model, data = (self.model, self.data) if gravity else (self.free_model, self.free_data)
+            return pin.computeJointTorqueRegressor(model, data, q, self._zero, acceleration)
+        s = math.sqrt(speed_squared / size_squared)
+        scaled, four_s = s * velocity, 4.0 * s
+        if gravity:
+            self.scaled_model.gravity = pin.Motion(four_s * self._gravity, self._zero3)
+            model, data = self.scaled_model, self.scaled_data
+        else:
             model, data = self.free_model, self.free_data
-            ahead = pin.computeJointTorqueRegressor(model, data, q, qd + scaled, self._zero)
-            ahead -= pin.computeJointTorqueRegressor(model, data, q, qd - scaled, self._zero)
-            ahead *= 0.25 / s
-            y += ahead
+        y = pin.computeJointTorqueRegressor(model, data, q, qd + scaled, four_s * acceleration)
+        y -= pin.computeJointTorqueRegressor(self.free_model, self.free_data, q, qd - scaled, self._zero)
+        y *= 1.0 / four_s
         return y
 
     def regressor(

@@ -105,16 +105,20 @@ class UrdfRobot(RobotModel):
             pin.computeJointJacobians(self.model, self.data, q)
             placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
             frame_jacobian = pin.getFrameJacobian(self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
-            if self.coordinates == "planar":
-                x, jacobian = placement.translation[:2].copy(), frame_jacobian[:2].copy()
-            else:
-                theta, rates_of_omega = self._orientation_rates(placement.rotation)
-                x = np.concatenate([placement.translation, theta])
-                jacobian = frame_jacobian
-                jacobian[3:] = rates_of_omega @ frame_jacobian[3:]
-            x.flags.writeable = jacobian.flags.writeable = False
-            self._pose_key, self._pose_value = key, (x, jacobian)
+            self._pose_key, self._pose_value = key, self._pose_of(placement, frame_jacobian)
         return self._pose_value
+
+    def _pose_of(self, placement: pin.SE3, frame_jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x and J from the tool frame's placement and LOCAL_WORLD_ALIGNED Jacobian (read-only arrays)."""
+        if self.coordinates == "planar":
+            x, jacobian = placement.translation[:2].copy(), frame_jacobian[:2].copy()
+        else:
+            theta, rates_of_omega = self._orientation_rates(placement.rotation)
+            x = np.concatenate([placement.translation, theta])
+            jacobian = frame_jacobian
+            jacobian[3:] = rates_of_omega @ frame_jacobian[3:]
+        x.flags.writeable = jacobian.flags.writeable = False
+        return x, jacobian
 
     def _orientation_rates(self, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """theta and E(theta)^-1 R_ref^T, E the roll-pitch-yaw Jacobian of omega in the reference frame.
@@ -145,12 +149,34 @@ class UrdfRobot(RobotModel):
             return self._rate_value
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
         pin.updateFramePlacement(self.model, self.data, self.tool_frame)
+        frame_jacobian_dot = pin.getFrameJacobianTimeVariation(
+            self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        self._rate_key, self._rate_value = key, self._rate_of(self._pose(q)[1], frame_jacobian_dot, qd)
+        return self._rate_value
+
+    def kinematics(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, J and dJ/dt from one pinocchio pass: computeJointJacobiansTimeVariation computes the joint
+        placements and Jacobians as well as their time variation."""
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        pose_key, rate_key = q.tobytes(), q.tobytes() + qd.tobytes()
+        if pose_key == self._pose_key and rate_key == self._rate_key:
+            return (*self._pose_value, self._rate_value)
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
+        placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
         frame = pin.LOCAL_WORLD_ALIGNED
+        frame_jacobian = pin.getFrameJacobian(self.model, self.data, self.tool_frame, frame)
         frame_jacobian_dot = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame, frame)
+        self._pose_key, self._pose_value = pose_key, self._pose_of(placement, frame_jacobian)
+        self._rate_key, self._rate_value = rate_key, self._rate_of(self._pose_value[1], frame_jacobian_dot, qd)
+        return (*self._pose_value, self._rate_value)
+
+    def _rate_of(self, jacobian: np.ndarray, frame_jacobian_dot: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """dJ/dt from the tool frame's LOCAL_WORLD_ALIGNED Jacobian time variation (read-only), data at q."""
         if self.coordinates == "planar":
             frame_jacobian_dot = frame_jacobian_dot[:2].copy()
         else:
-            angle_jacobian = self._pose(q)[1][3:]
+            angle_jacobian = jacobian[3:]
             theta, rates_of_omega = self._orientation_rates(self.data.oMf[self.tool_frame].rotation)
             rpy_jacobian_dot = pin.rpy.computeRpyJacobianTimeDerivative(theta, angle_jacobian @ qd, pin.WORLD)
             inverse_rpy_jacobian = rates_of_omega @ self.orientation_reference
@@ -158,7 +184,6 @@ class UrdfRobot(RobotModel):
                 rpy_jacobian_dot @ angle_jacobian
             )
         frame_jacobian_dot.flags.writeable = False
-        self._rate_key, self._rate_value = key, frame_jacobian_dot
         return frame_jacobian_dot
 
     def tool_rotation(self, q: np.ndarray) -> np.ndarray:
