@@ -7,12 +7,12 @@ any n joints and m constraints. Matrices that depend on beta are returned per pa
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from adaptive_force_control import small_linalg
+from adaptive_force_control.control import task_space_kernels
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 
@@ -57,30 +57,29 @@ def task_kinematics(
     qd: np.ndarray,
     min_singular_value: float = 1e-6,
 ) -> TaskKinematics:
-    """Evaluate (4)-(6): r, dr/dt = J_q dq/dt, J_q = J_x J and its time derivative."""
-    x, jacobian, jacobian_dot = model.kinematics(q, qd)
-    xd = jacobian @ qd
-    r, task_jacobian, task_jacobian_dot = surface.task_frame(x, xd)
-    jq = task_jacobian @ jacobian
-    jq_inv, smallest, regular = small_linalg.conditioned_inverse(jq, min_singular_value)
+    """Evaluate (4)-(6): r, dr/dt = J_q dq/dt, J_q = J_x J and its time derivative (task_space_kernels.task_terms)."""
+    q, qd = _floats(q), _floats(qd)
+    x, jacobian, jacobian_dot = (_floats(value) for value in model.kinematics(q, qd))
+    xd, r, rd, task_jacobian, jq, jq_inv, jq_dot, regular, smallest = task_space_kernels.task_terms(
+        surface.kernel_kind, surface.kernel_parameters, x, jacobian, jacobian_dot, qd, float(min_singular_value)
+    )
     if not regular:
         raise SingularJacobianError(
             f"J_q is singular at q = {np.round(q, 6).tolist()} "
             f"(smallest singular value {smallest:.3g} < {min_singular_value:.3g})"
         )
-    jq_dot = task_jacobian_dot @ jacobian + task_jacobian @ jacobian_dot
     return TaskKinematics(
         q=q,
         qd=qd,
         x=x,
         xd=xd,
         r=r,
-        rd=jq @ qd,
+        rd=rd,
         jacobian=jacobian,
         task_jacobian=task_jacobian,
         joint_task_jacobian=jq,
         joint_task_jacobian_inv=jq_inv,
-        task_jacobian_inv=jacobian @ jq_inv,
+        task_jacobian_inv=small_linalg.matmul(jacobian, jq_inv),
         joint_task_jacobian_dot=jq_dot,
         constraint_count=surface.constraint_count,
     )
@@ -146,8 +145,9 @@ def task_regressor(
     M(r) u + C(r, dr) w + g(r) = J_q^-T [M(q) a_q + C(q, dq) w_q + g(q)].
     """
     jinv = kin.joint_task_jacobian_inv
-    joint_velocity = jinv @ velocity
-    joint_acceleration = jinv @ (acceleration - kin.joint_task_jacobian_dot @ joint_velocity)
+    joint_acceleration, joint_velocity = task_space_kernels.joint_regressor_arguments(
+        jinv, kin.joint_task_jacobian_dot, _floats(acceleration), _floats(velocity)
+    )
     return jinv.T @ model.regressor(kin.q, kin.qd, joint_acceleration, joint_velocity, gravity)
 
 
@@ -171,25 +171,30 @@ def parameter_regressor(
     the first m rows of Y([0; z_vp], [0; z_rp]) and the others of Y(z_v - [K_f lambda; 0], z_r).
     """
     m = len(force_gain)
-    motion_acceleration = z_v.copy()
-    motion_acceleration[:m] = 0.0
-    motion_velocity = z_r.copy()
-    motion_velocity[:m] = 0.0
-    acceleration = z_v.copy()
-    acceleration[:m] -= force_gain * normal_force
-    return np.concatenate(
-        [
-            task_regressor(model, kin, motion_acceleration, motion_velocity)[:m],
-            task_regressor(model, kin, acceleration, z_r)[m:],
-        ]
+    jinv, jq_dot = kin.joint_task_jacobian_inv, kin.joint_task_jacobian_dot
+    u1, w1, u2, w2 = task_space_kernels.parameter_regressor_arguments(
+        _floats(z_r), _floats(z_v), _floats(force_gain), _floats(normal_force)
     )
+    a1, v1 = task_space_kernels.joint_regressor_arguments(jinv, jq_dot, u1, w1)
+    a2, v2 = task_space_kernels.joint_regressor_arguments(jinv, jq_dot, u2, w2)
+    motion_rows = _floats(model.regressor(kin.q, kin.qd, a1, v1))
+    other_rows = _floats(model.regressor(kin.q, kin.qd, a2, v2))
+    return task_space_kernels.assembled_parameter_regressor(jinv, motion_rows, other_rows, m)
 
 
 def friction_regressor(
     surface: ConstraintSurface, kin: TaskKinematics, slip: np.ndarray, normal_force: np.ndarray
 ) -> np.ndarray:
     """Y_mu of (16), shape (n, m): B(mu, r, dr) lambda = Y_mu mu."""
-    return kin.task_jacobian_inv.T @ (surface.friction_directions(kin.x, slip, kin.task_jacobian) * normal_force)
+    return task_space_kernels.friction_regressor(
+        surface.kernel_kind,
+        surface.kernel_parameters,
+        kin.x,
+        _floats(slip),
+        kin.task_jacobian,
+        kin.task_jacobian_inv,
+        _floats(normal_force),
+    )
 
 
 def slip_direction(motion_velocity: np.ndarray, deadband: float = 0.0) -> np.ndarray:
@@ -197,7 +202,9 @@ def slip_direction(motion_velocity: np.ndarray, deadband: float = 0.0) -> np.nda
 
     Zero (sgn(0) = 0) when the speed is not above ``deadband``.
     """
-    speed = math.hypot(*motion_velocity.tolist())
-    if speed <= deadband:
-        return np.zeros_like(motion_velocity)
-    return motion_velocity / speed
+    return task_space_kernels.slip_direction(_floats(motion_velocity), float(deadband))
+
+
+def _floats(values: np.ndarray) -> np.ndarray:
+    """``values`` as a C-contiguous float64 array: one kernel signature, whatever the caller passes."""
+    return np.ascontiguousarray(values, dtype=np.float64)
