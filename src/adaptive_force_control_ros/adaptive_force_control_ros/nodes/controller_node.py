@@ -65,6 +65,9 @@ class ControllerNode(StoppableNode):
         self.loop = build_control_loop(params, TOPICS)
         loop = self.loop
         self.controller = loop.controller
+        warm_start = time.perf_counter()
+        self.controller.warm_up()  # the compiled kernels loaded (or compiled) before the first state, not in the loop
+        self.get_logger().info(f"controller kernels ready in {time.perf_counter() - warm_start:.2f} s")
         self.supervisor = loop.supervisor
         qos = messages.LOOP_QOS
         self.command_pub = self.create_publisher(messages.Float64MultiArray, topic_names.COMMAND_TOPIC, qos)
