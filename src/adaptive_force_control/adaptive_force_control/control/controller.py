@@ -106,6 +106,8 @@ class AdaptiveForceMotionController:
         self._memory_slices = self._layout.memory_slices()
         self._output_slices = tuple(self._layout.output_slices().values())
         self._torque_slice = self._output_slices[0]
+        #: q, qd, F (n each), r_pd, dr_pd, d2r_pd (n - m each), lambda_d (m): step_kernels.controller_step's inputs
+        self._input_size = 3 * self._layout.n + 3 * self._layout.p + self.m
         initial_parameters = np.asarray(parameter_estimate, dtype=float)
         initial_friction = np.asarray(friction_estimate, dtype=float)
         #: the state the step kernels update in place (control.step_layout)
@@ -182,25 +184,30 @@ class AdaptiveForceMotionController:
         if self.force_filter is not None:
             force = self.force_filter.filter(force, interval)
         gains, settings, bounds = self._configuration or self._configure()
-        q, qd, force = _floats(measurement.position), _floats(measurement.velocity), _floats(force)
-        references = (
-            _floats(reference.motion),
-            _floats(reference.motion_velocity),
-            _floats(reference.motion_acceleration),
-            _floats(reference.normal_force),
-        )
         model, surface = self.model, self.surface
         kind = model.kernel_kind
         if kind is not None:
+            inputs = np.concatenate(
+                (
+                    measurement.position,
+                    measurement.velocity,
+                    force,
+                    reference.motion,
+                    reference.motion_velocity,
+                    reference.motion_acceleration,
+                    reference.normal_force,
+                ),
+                dtype=np.float64,
+            )
+            if inputs.shape != (self._input_size,):
+                raise ValueError(f"controller inputs of the wrong sizes: {self._input_sizes(measurement, reference)}")
+            q = inputs[: self._layout.n]
             out = step_kernels.controller_step(
                 kind,
                 model.kernel_parameters,
                 surface.kernel_kind,
                 surface.kernel_parameters,
-                q,
-                qd,
-                force,
-                *references,
+                inputs,
                 gains,
                 settings,
                 bounds,
@@ -209,6 +216,13 @@ class AdaptiveForceMotionController:
                 interval,
             )
         else:
+            q, qd, force = _floats(measurement.position), _floats(measurement.velocity), _floats(force)
+            references = (
+                _floats(reference.motion),
+                _floats(reference.motion_velocity),
+                _floats(reference.motion_acceleration),
+                _floats(reference.normal_force),
+            )
             x, jacobian, jacobian_dot = model.kinematics(q, qd)
             front = step_kernels.step_front(
                 surface.kernel_kind,
@@ -249,6 +263,15 @@ class AdaptiveForceMotionController:
                 f"(smallest singular value {out[-1]:.3g} < {self.min_singular_value:.3g})"
             )
         return self._output(out, q)
+
+    def _input_sizes(self, measurement: Measurement, reference: Reference) -> str:
+        """What was given against what the model and surface need, for an error message."""
+        n, p, m = self._layout.n, self._layout.p, self.m
+        wanted = {"position": n, "velocity": n, "contact_force": n}
+        wanted |= {"motion": p, "motion_velocity": p, "motion_acceleration": p, "normal_force": m}
+        given = {name: np.shape(getattr(measurement, name, None)) for name in ("position", "velocity", "contact_force")}
+        given |= {name: np.shape(getattr(reference, name)) for name in list(wanted)[3:]}
+        return ", ".join(f"{name} {given[name]} (needs ({size},))" for name, size in wanted.items())
 
     def _output(self, out: np.ndarray, q: np.ndarray) -> ControlOutput:
         """The torque and signals: views of this sample's fresh output array."""

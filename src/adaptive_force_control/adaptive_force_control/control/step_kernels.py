@@ -228,13 +228,7 @@ def controller_step(
     model_params: np.ndarray,
     surface_kind: int,
     surface_params: np.ndarray,
-    q: np.ndarray,
-    qd: np.ndarray,
-    force: np.ndarray,
-    ref_motion: np.ndarray,
-    ref_velocity: np.ndarray,
-    ref_acceleration: np.ndarray,
-    ref_normal_force: np.ndarray,
+    inputs: np.ndarray,
     gains: np.ndarray,
     settings: np.ndarray,
     bounds: np.ndarray,
@@ -242,7 +236,18 @@ def controller_step(
     counts: np.ndarray,
     interval: float,
 ) -> np.ndarray:
-    """One whole sample for a model with a kernel kind: step_front, both regressors, step_back."""
+    """One whole sample for a model with a kernel kind: step_front, both regressors, step_back.
+
+    ``inputs`` = [q (n), qd (n), F (n), r_pd (p), dr_pd (p), d2r_pd (p), lambda_d (m)]: one array, so
+    that the call from Python types one argument instead of seven.
+    """
+    k = settings.shape[0] - SETTINGS_HEAD
+    m = counts.shape[0] - k
+    p = memory.shape[0] - MEMORY_FLAGS - 4 * m - 2 * k
+    n = m + p
+    q, qd, force = inputs[:n], inputs[n : 2 * n], inputs[2 * n : 3 * n]
+    ref_motion, ref_velocity = inputs[3 * n : 3 * n + p], inputs[3 * n + p : 3 * n + 2 * p]
+    ref_acceleration, ref_normal_force = inputs[3 * n + 2 * p : 3 * n + 3 * p], inputs[3 * n + 3 * p :]
     x, jacobian, jacobian_dot = model_kinematics(model_kind, model_params, q, qd)
     out, regular, jq, jq_inv, friction_torque, y_mu, a1, v1, a2, v2 = step_front(
         surface_kind,
