@@ -10,6 +10,17 @@ build_workspace() {
     tail -n 30 "$log" >&2
     exit 1
   }
+  # A module deleted from the sources stays in colcon's build and install copies: remove it there, so
+  # that the nodes import exactly the sources (and find the compiled kernels' cache of those sources).
+  local package copy stale
+  for package in adaptive_force_control adaptive_force_control_ros; do
+    for copy in ros2_ws/build/$package/build/lib/$package ros2_ws/install/$package/lib/python3*/site-packages/$package; do
+      [ -d "$copy" ] || continue
+      while IFS= read -r stale; do
+        [ -f "src/$package/$package/$stale" ] || rm -f "$copy/$stale"
+      done < <(cd "$copy" && find . -name '*.py' | sed 's|^\./||')
+    done
+  done
   set +u
   # shellcheck disable=SC1091
   source ros2_ws/install/setup.bash

@@ -5,14 +5,13 @@ numba compiles it on its first call (or loads it from the cache) and that compil
 the implementation. ``NUMBA_DISABLE_JIT=1`` runs the very same functions interpreted (for
 debugging and coverage); there is no separate interpreted copy.
 
-The cache lives in a user cache folder, not beside the sources (an installed package's folder
-may be read-only): ``$AFC_NUMBA_CACHE_DIR``, else ``$XDG_CACHE_HOME/adaptive_force_control/numba``
-(default ``~/.cache/...``), in a subfolder named by a digest of the package's sources and numba's
-version. numba checks only a cached function's own file, while a caller's entry holds its callees'
-compiled code: an edit to a callee in another module (or an upgrade) would leave callers running
-the old callee. With the digest, any change to the sources starts a fresh cache; the stale
-folders are removed by ``prune_stale_caches`` (the warm-up command calls it). A numba cache dir
-already set (``NUMBA_CACHE_DIR``) wins over all of this, as it is.
+The cache lives in a user cache folder (``kernel_cache``), one folder per digest of the package's
+sources. Inside it a kernel's entries are found by its module's name, not by its file's path
+(numba's default), and are valid for the sources' digest, not for the file's modification time:
+- the checkout and the copy of it that colcon installs for the ROS nodes share one warm cache;
+- numba would check only a cached function's own file, while a caller's entry holds its callees'
+  compiled code: with the digest, an edit to any module (or an upgrade) starts a fresh cache
+  instead of leaving callers running an edited callee's old code.
 """
 
 from __future__ import annotations
@@ -21,11 +20,38 @@ import os
 from collections.abc import Callable
 from typing import TypeVar
 
-from adaptive_force_control.kernel_cache import cache_directory
+from adaptive_force_control import kernel_cache
 
-os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_directory()))
+os.environ.setdefault("NUMBA_CACHE_DIR", str(kernel_cache.cache_directory()))
 
-import numba
+import numba  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
+from numba.core import caching, config  # noqa: E402
+
+#: the package whose kernels PackageCacheLocator places
+PACKAGE = __name__.split(".")[0]
+#: the state of the sources every cache entry of this process is valid for
+SOURCES_DIGEST = kernel_cache.sources_digest()
+
+
+class PackageCacheLocator(caching.UserProvidedCacheLocator):
+    """numba's cache locator for this package's kernels: <cache dir>/<module path>, valid for SOURCES_DIGEST."""
+
+    def __init__(self, py_func: Callable, py_file: str):
+        super().__init__(py_func, py_file)
+        self._cache_path = os.path.join(config.CACHE_DIR, *py_func.__module__.split("."))
+
+    def get_source_stamp(self) -> str:
+        return SOURCES_DIGEST
+
+    @classmethod
+    def from_function(cls, py_func: Callable, py_file: str) -> PackageCacheLocator | None:
+        if not py_func.__module__.startswith(f"{PACKAGE}."):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+if PackageCacheLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, PackageCacheLocator)
 
 F = TypeVar("F", bound=Callable)
 

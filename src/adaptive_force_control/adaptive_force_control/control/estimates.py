@@ -8,6 +8,8 @@ from functools import cached_property
 
 import numpy as np
 
+from adaptive_force_control.compiled import kernel
+
 
 @dataclass(frozen=True)
 class EstimateBounds:
@@ -20,6 +22,13 @@ class EstimateBounds:
     def confines(self) -> bool:
         """False when every bound is infinite: projecting onto the box then never moves an estimate."""
         return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+
+def bounds_or_unbounded(bounds: EstimateBounds | None, size: int) -> EstimateBounds:
+    """``bounds`` as float arrays, or the unbounded box (every bound infinite) when there are none."""
+    if bounds is None:
+        return EstimateBounds(np.full(size, -np.inf), np.full(size, np.inf))
+    return EstimateBounds(np.array(bounds.lower, dtype=float), np.array(bounds.upper, dtype=float))
 
 
 #: the adaptation law: the paper's gradient law, which propagates no covariance
@@ -51,6 +60,21 @@ class EstimatorState:
     frozen: bool  # held at run time by freeze_adaptation
 
 
+@kernel
+def project_in_place(
+    estimate: np.ndarray, lower: np.ndarray, upper: np.ndarray, adapted: np.ndarray, moves: np.ndarray
+) -> None:
+    """The projection of project_onto_bounds in place: the adapted components (``adapted`` nonzero)
+    outside [lower, upper] are set to the nearer bound, and ``moves`` counts one for each of them."""
+    for i in range(estimate.shape[0]):
+        if adapted[i] != 0 and estimate[i] < lower[i]:
+            estimate[i] = lower[i]
+            moves[i] += 1
+        elif adapted[i] != 0 and estimate[i] > upper[i]:
+            estimate[i] = upper[i]
+            moves[i] += 1
+
+
 def project_onto_bounds(
     estimate: np.ndarray, bounds: EstimateBounds, adapted: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -60,7 +84,8 @@ def project_onto_bounds(
     component, so the box's nearest point is the componentwise clip, whatever the gains.
     Components not adapted are returned untouched.
     """
-    moved = adapted & ((estimate < bounds.lower) | (estimate > bounds.upper))
-    if not moved.any():
-        return estimate, moved
-    return np.where(moved, np.clip(estimate, bounds.lower, bounds.upper), estimate), moved
+    projected = np.array(estimate, dtype=np.float64)
+    moves = np.zeros(len(projected), dtype=np.int64)
+    lower, upper = np.asarray(bounds.lower, dtype=np.float64), np.asarray(bounds.upper, dtype=np.float64)
+    project_in_place(projected, lower, upper, np.asarray(adapted, dtype=np.float64), moves)
+    return projected, moves > 0
