@@ -1,4 +1,4 @@
-"""Two-dimensional Coulomb friction of the rigid plant.
+"""Two-dimensional Coulomb friction of the rigid plant, compiled.
 
 With more than one motion coordinate (a spatial arm on a plane, sphere or cylinder: one
 constraint, the contact point sliding in two dimensions, the tool free to turn) friction
@@ -23,153 +23,218 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptive_force_control import small_linalg
-from adaptive_force_control.plants.constrained_system import ConstrainedSystem
+from adaptive_force_control.compiled import kernel
+from adaptive_force_control.plants.constrained_motion import (
+    ALONG_DIRECTION,
+    locate_reversal,
+    project_position,
+    project_velocity,
+    rk4,
+    sliding_solve,
+)
+from adaptive_force_control.plants.constrained_system import constrained_solve, inverse, solve
+from adaptive_force_control.plants.stage_terms import DYNAMICS, KINEMATICS, RATES, PlantConstants, stage_terms
 
 _ONSET_ITERATIONS = 8
+#: lambda above this (N) means the surface would have to pull on the end effector
+CONTACT_RELEASE_TOLERANCE = 1e-9
+#: what a substep reports (see rigid_sample)
+PROCEED = 0
+CONTACT_LOST = 1
 
 
-class SpatialFriction:
-    """The rigid plant's steps under 2-D friction: held, sliding, stopping or sliding off.
+@kernel
+def length(vector: np.ndarray) -> float:
+    """|vector| (as numpy.linalg.norm computes it: the square root of the dot product)."""
+    return np.sqrt(vector @ vector)
 
-    Part of ConstrainedPlant (which provides the model, surface, parameters, friction, state and
-    the one-coordinate machinery: _solve, _rk4, _locate_reversal, projections and checks).
-    """
 
-    def _sliding_direction(self, task_jacobian: np.ndarray, xd: np.ndarray, slip: np.ndarray) -> np.ndarray:
-        """Unit direction of dr_p/dt when the contact point slides, else ``slip`` (the onset direction)."""
-        tangential_speed = float(np.linalg.norm(xd[: self.surface.position_dimension]))
-        if tangential_speed == 0.0:
-            return slip
-        motion_velocity = task_jacobian[self.surface.constraint_count :] @ xd
-        return motion_velocity / np.linalg.norm(motion_velocity)
+@kernel
+def contact_lost(plant: PlantConstants, normal: np.ndarray, report: np.ndarray) -> bool:
+    """Whether a unilateral contact's lambda would pull (> CONTACT_RELEASE_TOLERANCE); lambda goes to ``report``."""
+    if plant.unilateral and (normal > CONTACT_RELEASE_TOLERANCE).any():
+        report[: normal.shape[0]] = normal
+        return True
+    return False
 
-    def _holding_rows(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Rows of J_q (and d/dt) that hold the contact point: r_f and its tangential r_p entries; J, J_x."""
-        model, surface = self.model, self.surface
-        held = surface.position_dimension
-        jacobian = model.jacobian(q)
-        x = model.forward_kinematics(q)
-        task_jacobian = surface.task_jacobian(x)
-        rows = task_jacobian[:held] @ jacobian
-        rows_dot = surface.task_jacobian_dot(x, jacobian @ qd)[:held] @ jacobian + task_jacobian[
-            :held
-        ] @ model.jacobian_dot(q, qd)
-        return rows, rows_dot, jacobian, task_jacobian
 
-    def _solve_stuck(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """qdd with the contact point held, the Cartesian contact force F and lambda (2-D friction, stuck)."""
-        held = self.surface.position_dimension
-        rows, rows_dot, _, task_jacobian = self._holding_rows(q, qd)
-        inertia_inverse = small_linalg.inverse(self.model.inertia(q, self.parameters))
-        system = ConstrainedSystem.of(inertia_inverse, rows.T, rows, -rows_dot @ qd)
-        qdd, multipliers = system.solve(self.torque - self.model.bias_forces(q, qd, self.parameters))
-        force = task_jacobian[:held].T @ multipliers
-        return qdd, force, self.surface.normal_force(self.model.forward_kinematics(q), force)
+@kernel
+def sliding_direction(plant: PlantConstants, task_jacobian: np.ndarray, xd: np.ndarray, slip: np.ndarray) -> np.ndarray:
+    """Unit direction of dr_p/dt when the contact point slides, else ``slip`` (the onset direction)."""
+    if length(xd[: plant.held]) == 0.0:
+        return slip
+    motion_velocity = np.ascontiguousarray(task_jacobian[plant.constraints :]) @ xd
+    return motion_velocity / length(motion_velocity)
 
-    def _release_direction(self, q: np.ndarray, qd: np.ndarray, static_force: np.ndarray) -> np.ndarray:
-        """Slip direction at the onset of 2-D sliding: d with the tangential acceleration along d."""
-        m, held = self.surface.constraint_count, self.surface.position_dimension
-        x = self.model.forward_kinematics(q)
-        task_jacobian = self.surface.task_jacobian(x)
-        normals = task_jacobian[:m]
-        tangential = static_force - normals.T @ self.surface.normal_force(x, static_force)
-        direction = tangential[:held] / np.linalg.norm(tangential[:held])
-        for _ in range(_ONSET_ITERATIONS):
-            slip = self._motion_direction(task_jacobian, direction)
-            qdd, _, _ = self._solve(q, qd, slip)
-            acceleration = (self.model.jacobian(q) @ qdd)[:held]
-            acceleration -= normals[:, :held].T @ (normals[:, :held] @ acceleration)
-            size = float(np.linalg.norm(acceleration))
-            if size == 0.0:
-                break
-            direction = acceleration / size
-        return self._motion_direction(task_jacobian, direction)
 
-    def _motion_direction(self, task_jacobian: np.ndarray, cartesian_direction: np.ndarray) -> np.ndarray:
-        """Unit dr_p for the contact point moving along ``cartesian_direction`` (orientation still)."""
-        m, held = self.surface.constraint_count, self.surface.position_dimension
-        motion = task_jacobian[m:, :held] @ cartesian_direction
-        return motion / np.linalg.norm(motion)
+@kernel
+def holding_rows(plant: PlantConstants, q: np.ndarray) -> np.ndarray:
+    """The rows of J_q that hold the contact point: r_f and its tangential r_p entries."""
+    terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
+    return np.ascontiguousarray(terms.task_jacobian[: plant.held]) @ terms.jacobian
 
-    def _spatial_substep(self, start: float, h: float) -> None:
-        """One substep under 2-D friction: held, sliding, stopping or sliding off (module docstring)."""
-        if self._stuck(self.slip):
-            _, force, normal = self._solve_stuck(self.q, self.qd)
-            self._check_contact(normal)
-            if self._inside_cone(force, normal):
-                self._hold(h)
-                return
-            self.slip = self._release_direction(self.q, self.qd, force)
-        direction = self._tangential_direction(self.q, self.qd, self.slip)
 
-        def along(q: np.ndarray, qd: np.ndarray) -> float:
-            return float((self.model.jacobian(q) @ qd)[: self.surface.position_dimension] @ direction)
+@kernel
+def solve_stuck(
+    plant: PlantConstants, q: np.ndarray, qd: np.ndarray, torque: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """qdd with the contact point held, the Cartesian contact force F, lambda, and J_x (2-D friction, stuck)."""
+    held, m = plant.held, plant.constraints
+    terms = stage_terms(plant, q, qd, np.zeros(0), KINEMATICS | RATES | DYNAMICS)
+    holding = np.ascontiguousarray(terms.task_jacobian[:held])
+    rows = holding @ terms.jacobian
+    rows_dot = np.ascontiguousarray(terms.task_jacobian_dot[:held]) @ terms.jacobian + holding @ terms.jacobian_dot
+    inertia_inverse = inverse(terms.inertia)
+    qdd, multipliers = constrained_solve(inertia_inverse, rows.T, rows, -rows_dot @ qd, torque - terms.bias)
+    force = holding.T @ multipliers
+    normals = np.ascontiguousarray(terms.task_jacobian[:m])
+    return qdd, force, solve(normals @ normals.T, normals @ force), terms.task_jacobian
 
-        q, qd, normal = self._rk4(self.q, self.qd, self.slip, h)
-        self._check_contact(normal)
-        if along(q, qd) < 0.0:
-            crossing = self._locate_reversal(h, along)
-            q, qd, _ = self._rk4(self.q, self.qd, self.slip, crossing)
-            self.q, _ = self._project_position(q)
-            self.qd = self._project_velocity(self._holding_rows(self.q, qd)[0], qd)
-            self.reversals.append(start + crossing)
-            self.slip = self._spatial_slip_at_rest(self.q, self.qd)
-            if self._stuck(self.slip):
-                self._hold(h - crossing)
-                return
-            q, qd, _ = self._rk4(self.q, self.qd, self.slip, h - crossing)
-        self.q, rows = self._project_position(q)
-        self.qd = self._project_velocity(rows, qd)
-        velocity = self.model.jacobian(self.q) @ self.qd
-        if float(np.linalg.norm(velocity[: self.surface.position_dimension])) < self.stick_speed:
-            self.qd = self._project_velocity(self._holding_rows(self.q, self.qd)[0], self.qd)
-            self.reversals.append(start + h)
-            self.slip = self._spatial_slip_at_rest(self.q, self.qd)
-        else:
-            task_jacobian = self.surface.task_jacobian(self.model.forward_kinematics(self.q))
-            self.slip = self._sliding_direction(task_jacobian, velocity, self.slip)
 
-    def _hold(self, duration: float) -> None:
-        """Advance with the contact point held (stuck) for ``duration``."""
-        q, qd = self._rk4_stuck(self.q, self.qd, duration)
-        self.q, _ = self._project_position(q)
-        self.qd = self._project_velocity(self._holding_rows(self.q, qd)[0], qd)
+@kernel
+def inside_cone(plant: PlantConstants, task_jacobian: np.ndarray, force: np.ndarray, normal: np.ndarray) -> bool:
+    """|F_t| <= mu |lambda| for the contact force F (one constraint)."""
+    normals = np.ascontiguousarray(task_jacobian[: plant.constraints])
+    tangential = (force - normals.T @ normal)[: plant.held]
+    return length(tangential) <= np.sum(plant.mu * np.abs(normal))
 
-    def _tangential_direction(self, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> np.ndarray:
-        """The contact point's velocity, or (at rest) the Cartesian direction of ``slip``."""
-        held = self.surface.position_dimension
-        velocity = (self.model.jacobian(q) @ qd)[:held]
-        if velocity.any():
-            return velocity
-        task_jacobian = self.surface.task_jacobian(self.model.forward_kinematics(q))
-        m = self.surface.constraint_count
-        return small_linalg.solve(task_jacobian, np.concatenate([np.zeros(m), slip]))[:held]
 
-    def _inside_cone(self, force: np.ndarray, normal: np.ndarray) -> bool:
-        """|F_t| <= mu |lambda| for the contact force F (one constraint)."""
-        x = self.model.forward_kinematics(self.q)
-        normals = self.surface.task_jacobian(x)[: self.surface.constraint_count]
-        tangential = (force - normals.T @ normal)[: self.surface.position_dimension]
-        return float(np.linalg.norm(tangential)) <= float(np.sum(self.friction * np.abs(normal)))
+@kernel
+def motion_direction(plant: PlantConstants, task_jacobian: np.ndarray, cartesian_direction: np.ndarray) -> np.ndarray:
+    """Unit dr_p for the contact point moving along ``cartesian_direction`` (orientation still)."""
+    motion = np.ascontiguousarray(task_jacobian[plant.constraints :, : plant.held]) @ cartesian_direction
+    return motion / length(motion)
 
-    def _spatial_slip_at_rest(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Zero (stuck) when the static force lies in the cone, else the direction it slides off in."""
-        _, force, normal = self._solve_stuck(q, qd)
-        if self._inside_cone(force, normal):
-            return np.zeros(self.surface.motion_count)
-        return self._release_direction(q, qd, force)
 
-    def _rk4_stuck(self, q: np.ndarray, qd: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """One classical RK4 step of length h with the contact point held."""
-        k1v = self._solve_stuck(q, qd)[0]
-        k2q = qd + 0.5 * h * k1v
-        k2v = self._solve_stuck(q + 0.5 * h * qd, k2q)[0]
-        k3q = qd + 0.5 * h * k2v
-        k3v = self._solve_stuck(q + 0.5 * h * k2q, k3q)[0]
-        k4q = qd + h * k3v
-        k4v = self._solve_stuck(q + h * k3q, k4q)[0]
-        return (
-            q + (h / 6.0) * (qd + 2.0 * k2q + 2.0 * k3q + k4q),
-            qd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v),
-        )
+@kernel
+def release_direction(
+    plant: PlantConstants, q: np.ndarray, qd: np.ndarray, torque: np.ndarray, force: np.ndarray
+) -> np.ndarray:
+    """Slip direction at the onset of 2-D sliding from the static force F: d with the tangential
+    acceleration along d."""
+    m, held = plant.constraints, plant.held
+    terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
+    task_jacobian = terms.task_jacobian
+    normals = np.ascontiguousarray(task_jacobian[:m])
+    tangential = force - normals.T @ solve(normals @ normals.T, normals @ force)
+    direction = tangential[:held] / length(tangential[:held])
+    normal_block = np.ascontiguousarray(normals[:, :held])
+    for _ in range(_ONSET_ITERATIONS):
+        slip = motion_direction(plant, task_jacobian, direction)
+        qdd = sliding_solve(plant, q, qd, slip, torque)[0]
+        acceleration = (terms.jacobian @ qdd)[:held]
+        acceleration = acceleration - normal_block.T @ (normal_block @ acceleration)
+        size = length(acceleration)
+        if size == 0.0:
+            break
+        direction = acceleration / size
+    return motion_direction(plant, task_jacobian, direction)
+
+
+@kernel
+def slip_at_rest(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """Zero (stuck) when the static force lies in the cone, else the direction it slides off in."""
+    _, force, normal, task_jacobian = solve_stuck(plant, q, qd, torque)
+    if inside_cone(plant, task_jacobian, force, normal):
+        return np.zeros(q.shape[0] - plant.constraints)
+    return release_direction(plant, q, qd, torque, force)
+
+
+@kernel
+def rk4_stuck(
+    plant: PlantConstants, q: np.ndarray, qd: np.ndarray, torque: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One classical RK4 step of length h with the contact point held."""
+    k1v = solve_stuck(plant, q, qd, torque)[0]
+    k2q = qd + 0.5 * h * k1v
+    k2v = solve_stuck(plant, q + 0.5 * h * qd, k2q, torque)[0]
+    k3q = qd + 0.5 * h * k2v
+    k3v = solve_stuck(plant, q + 0.5 * h * k2q, k3q, torque)[0]
+    k4q = qd + h * k3v
+    k4v = solve_stuck(plant, q + h * k3q, k4q, torque)[0]
+    return (
+        q + (h / 6.0) * (qd + 2.0 * k2q + 2.0 * k3q + k4q),
+        qd + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v),
+    )
+
+
+@kernel
+def hold(
+    plant: PlantConstants, q: np.ndarray, qd: np.ndarray, torque: np.ndarray, duration: float, drift: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The state after ``duration`` with the contact point held (stuck)."""
+    q, qd = rk4_stuck(plant, q, qd, torque, duration)
+    q = project_position(plant, q, drift)[0]
+    return q, project_velocity(holding_rows(plant, q), qd)
+
+
+@kernel
+def tangential_direction(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, slip: np.ndarray) -> np.ndarray:
+    """The contact point's velocity, or (at rest) the Cartesian direction of ``slip``."""
+    held, m = plant.held, plant.constraints
+    terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
+    velocity = (terms.jacobian @ qd)[:held]
+    if velocity.any():
+        return velocity
+    return solve(terms.task_jacobian, np.concatenate((np.zeros(m), slip)))[:held]
+
+
+@kernel
+def spatial_substep(
+    plant: PlantConstants,
+    q: np.ndarray,
+    qd: np.ndarray,
+    slip: np.ndarray,
+    torque: np.ndarray,
+    start: float,
+    h: float,
+    drift: np.ndarray,
+    reversals: np.ndarray,
+    report: np.ndarray,
+) -> int:
+    """One substep under 2-D friction (module docstring): updates q, qd, slip in place; times of
+    stopping go to ``reversals`` (count in reversals[0]); CONTACT_LOST (lambda in ``report``) or PROCEED."""
+    held = plant.held
+    if not slip.any():
+        _, force, normal, task_jacobian = solve_stuck(plant, q, qd, torque)
+        if contact_lost(plant, normal, report):
+            return CONTACT_LOST
+        if inside_cone(plant, task_jacobian, force, normal):
+            q[:], qd[:] = hold(plant, q, qd, torque, h, drift)
+            return PROCEED
+        slip[:] = release_direction(plant, q, qd, torque, force)
+    direction = tangential_direction(plant, q, qd, slip)
+    q1, qd1, normal = rk4(plant, q, qd, slip, torque, h)
+    if contact_lost(plant, normal, report):
+        return CONTACT_LOST
+    terms = stage_terms(plant, q1, np.zeros_like(q1), np.zeros(0), KINEMATICS)
+    if (terms.jacobian @ qd1)[:held] @ direction < 0.0:
+        crossing = locate_reversal(plant, q, qd, slip, torque, h, ALONG_DIRECTION, direction)
+        q1, qd1, _ = rk4(plant, q, qd, slip, torque, crossing)
+        q[:] = project_position(plant, q1, drift)[0]
+        qd[:] = project_velocity(holding_rows(plant, q), qd1)
+        _add_reversal(reversals, start + crossing)
+        slip[:] = slip_at_rest(plant, q, qd, torque)
+        if not slip.any():
+            q[:], qd[:] = hold(plant, q, qd, torque, h - crossing, drift)
+            return PROCEED
+        q1, qd1, _ = rk4(plant, q, qd, slip, torque, h - crossing)
+    q[:], rows = project_position(plant, q1, drift)
+    qd[:] = project_velocity(rows, qd1)
+    terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
+    velocity = terms.jacobian @ qd
+    if length(velocity[:held]) < plant.stick_speed:
+        qd[:] = project_velocity(holding_rows(plant, q), qd)
+        _add_reversal(reversals, start + h)
+        slip[:] = slip_at_rest(plant, q, qd, torque)
+    else:
+        slip[:] = sliding_direction(plant, terms.task_jacobian, velocity, slip)
+    return PROCEED
+
+
+@kernel
+def _add_reversal(reversals: np.ndarray, time: float) -> None:
+    """Append ``time`` to the record reversals[1 : 1 + count], count = reversals[0]."""
+    count = int(reversals[0])
+    reversals[1 + count] = time
+    reversals[0] = count + 1
