@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from adaptive_force_control.compiled import kernel
-from adaptive_force_control.plants.constrained_system import constrained_solve, inverse, solve
+from adaptive_force_control.plants.constrained_system import constrained_solve, dot
 from adaptive_force_control.plants.stage_terms import (
     DYNAMICS,
     FRICTION,
@@ -23,6 +23,15 @@ from adaptive_force_control.plants.stage_terms import (
     PlantConstants,
     stage_terms,
 )
+from adaptive_force_control.small_linalg import (
+    inverse,
+    matmul,
+    matmul_transposed,
+    matvec,
+    matvec_transposed,
+    solve_vector,
+)
+from adaptive_force_control.surfaces.surface_kernels import normal_component
 
 _EVENT_TOLERANCE = 1e-13
 _MAX_EVENT_ITERATIONS = 60
@@ -43,22 +52,22 @@ def sliding_solve(
     what = KINEMATICS | RATES | DYNAMICS | (FRICTION if plant.has_friction else 0)
     terms = stage_terms(plant, q, qd, slip, what)
     normals = np.ascontiguousarray(terms.task_jacobian[:m])
-    constraint_rows_dot = np.ascontiguousarray(terms.task_jacobian_dot[:m]) @ terms.jacobian + (
-        normals @ terms.jacobian_dot
-    )
+    constraint_rows_dot = matmul(terms.task_jacobian_dot[:m], terms.jacobian) + matmul(normals, terms.jacobian_dot)
     friction = terms.friction * plant.mu
     force_directions = normals.T + friction
     inertia_inverse = inverse(terms.inertia)
-    rows = normals @ terms.jacobian
-    row_acceleration = -constraint_rows_dot @ qd
+    rows = matmul(normals, terms.jacobian)
+    row_acceleration = matvec(-constraint_rows_dot, qd)
     force = torque - terms.bias
-    qdd, normal = constrained_solve(inertia_inverse, terms.jacobian.T @ force_directions, rows, row_acceleration, force)
+    qdd, normal = constrained_solve(
+        inertia_inverse, matmul_transposed(terms.jacobian, force_directions), rows, row_acceleration, force
+    )
     if plant.has_friction and not plant.unilateral and (normal > 0.0).any():
         # (3) is written for pressing contact (lambda < 0); a bilateral contact that pulls still has
         # friction mu |lambda| against the motion, so flip those columns.
         force_directions = normals.T + friction * np.where(normal > 0.0, -1.0, 1.0)
         qdd, normal = constrained_solve(
-            inertia_inverse, terms.jacobian.T @ force_directions, rows, row_acceleration, force
+            inertia_inverse, matmul_transposed(terms.jacobian, force_directions), rows, row_acceleration, force
         )
     return qdd, normal, force_directions
 
@@ -86,7 +95,7 @@ def rk4(
 def geometry(plant: PlantConstants, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """r(q) and J_q = J_x J at a configuration."""
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
-    return terms.r, terms.task_jacobian @ terms.jacobian
+    return terms.r, matmul(terms.task_jacobian, terms.jacobian)
 
 
 @kernel
@@ -102,7 +111,7 @@ def project_position(plant: PlantConstants, q: np.ndarray, drift: np.ndarray) ->
     for _ in range(_MAX_PROJECTION_ITERATIONS):
         if np.abs(phi).max() <= _PROJECTION_TOLERANCE:
             break
-        q = q - rows.T @ solve(rows @ rows.T, phi)
+        q = q - matvec_transposed(rows, solve_vector(matmul(rows, rows.T), phi))
         r, jq = geometry(plant, q)
         phi, rows = r[:m], np.ascontiguousarray(jq[:m])
     return q, rows
@@ -111,14 +120,7 @@ def project_position(plant: PlantConstants, q: np.ndarray, drift: np.ndarray) ->
 @kernel
 def project_velocity(rows: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """qd with its component across the constraint (J_qf qd) removed."""
-    return qd - rows.T @ solve(rows @ rows.T, rows @ qd)
-
-
-@kernel
-def normal_force(task_jacobian: np.ndarray, constraints: int, force: np.ndarray) -> np.ndarray:
-    """lambda = (D D^T)^-1 D F of a Cartesian contact force F (surface.normal_component)."""
-    normals = np.ascontiguousarray(task_jacobian[:constraints])
-    return solve(normals @ normals.T, normals @ force)
+    return qd - matvec_transposed(rows, solve_vector(matmul(rows, rows.T), matvec(rows, qd)))
 
 
 @kernel
@@ -126,17 +128,17 @@ def static_force(plant: PlantConstants, q: np.ndarray, torque: np.ndarray) -> tu
     """Cartesian contact force, lambda and tangential force holding the robot at rest."""
     m = plant.constraints
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS | GRAVITY)
-    force = solve(np.ascontiguousarray(terms.jacobian.T), torque - terms.gravity)
-    normal = normal_force(terms.task_jacobian, m, force)
+    force = solve_vector(np.ascontiguousarray(terms.jacobian.T), torque - terms.gravity)
     normals = np.ascontiguousarray(terms.task_jacobian[:m])
-    return force, normal, force - normals.T @ normal
+    normal = normal_component(normals, force)
+    return force, normal, force - matvec_transposed(normals, normal)
 
 
 @kernel
 def motion_velocity(plant: PlantConstants, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """dr_p/dt at a joint state."""
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
-    return (np.ascontiguousarray(terms.task_jacobian[plant.constraints :]) @ terms.jacobian) @ qd
+    return matvec(matmul(terms.task_jacobian[plant.constraints :], terms.jacobian), qd)
 
 
 @kernel
@@ -144,9 +146,9 @@ def speed_along(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, mode: int,
     """The sliding speed an event is located on: dr_p/dt . slip (ALONG_SLIP) or the contact point's
     velocity . direction (ALONG_DIRECTION)."""
     if mode == ALONG_SLIP:
-        return motion_velocity(plant, q, qd) @ direction
+        return dot(motion_velocity(plant, q, qd), direction)
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
-    return (terms.jacobian @ qd)[: plant.held] @ direction
+    return dot(matvec(terms.jacobian, qd)[: plant.held], direction)
 
 
 @kernel

@@ -34,7 +34,7 @@ from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.plants import rigid_sample
 from adaptive_force_control.plants.plant_interface import ContactLostError, PlantMeasurement, WorkspaceError
-from adaptive_force_control.plants.stage_terms import PlantConstants, register
+from adaptive_force_control.plants.stage_terms import PYTHON_MODEL, PlantConstants, register
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 
 
@@ -99,8 +99,13 @@ class ConstrainedPlant:
                 f"{self.q.shape}, {self.qd.shape} and {self.torque.shape}"
             )
         lower, upper = surface.motion_limits()
+        kind = model.kernel_kind
         self._constants = PlantConstants(
-            register(self, model, surface, self.parameters),
+            PYTHON_MODEL if kind is None else int(kind),
+            np.asarray(model.kernel_parameters, dtype=float),
+            int(surface.kernel_kind),
+            np.asarray(surface.kernel_parameters, dtype=float),
+            register(self, model, self.parameters) if kind is None else 0,
             self.parameters,
             self.friction,
             has_friction,
@@ -113,13 +118,15 @@ class ConstrainedPlant:
             np.asarray(upper, dtype=float),
             self.min_singular_value,
         )
+        #: what the compiled entry points take (a plain tuple, see stage_terms.constants_of)
+        self._raw = tuple(self._constants)
         self._drift = np.zeros(1)
         #: the compiled sample's record of reversal times: count, then up to two per substep
         self._reversal_record = np.zeros(1 + 2 * self.substeps)
         self._report = np.zeros(surface.constraint_count)
         self.reversals: list[float] = []  # times the sliding velocity reached zero (with friction)
-        self._check(rigid_sample.configuration_fault(self._constants, self.q))
-        self.slip = rigid_sample.initial_slip(self._constants, self.q, self.qd, self.torque)
+        self._check(rigid_sample.configuration_fault(self._raw, self.q))
+        self.slip = rigid_sample.initial_slip(self._raw, self.q, self.qd, self.torque)
 
     @property
     def max_constraint_drift(self) -> float:
@@ -129,7 +136,7 @@ class ConstrainedPlant:
     # ----------------------------------------------------------------- public interface
     def measure(self) -> PlantMeasurement:
         """Sensor readings at the current sample, under the torque still being held."""
-        force, normal = rigid_sample.contact_force(self._constants, self.q, self.qd, self.slip, self.torque)
+        force, normal = rigid_sample.contact_force(self._raw, self.q, self.qd, self.slip, self.torque)
         return PlantMeasurement(self.time, self.q.copy(), self.qd.copy(), force, normal, self.torque.copy())
 
     def step(self, torque: np.ndarray, samples: int = 1) -> None:
@@ -141,7 +148,7 @@ class ConstrainedPlant:
         # fresh arrays: the compiled sample updates them in place, and a caller may hold the old ones
         self.q, self.qd, self.slip = self.q.copy(), self.qd.copy(), self.slip.copy()
         status = rigid_sample.advance(
-            self._constants,
+            self._raw,
             self.q,
             self.qd,
             self.slip,
@@ -173,18 +180,18 @@ class ConstrainedPlant:
 
     def motion_velocity(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """dr_p/dt at a joint state."""
-        return rigid_sample.motion_velocity(self._constants, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
+        return rigid_sample.motion_velocity_at(self._raw, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
 
     def _check(self, status: int) -> None:
         """Raise the fault the configuration check reported (SINGULAR, WORKSPACE), if any."""
         if status == rigid_sample.SINGULAR:
-            smallest = rigid_sample.configuration(self._constants, self.q)[0]
+            smallest = rigid_sample.configuration(self._raw, self.q)[0]
             raise SingularJacobianError(
                 f"t = {self.time:.4f} s: J_q is singular at q = {np.round(self.q, 6).tolist()} "
                 f"(smallest singular value {smallest:.3g})"
             )
         if status == rigid_sample.WORKSPACE:
-            motion = rigid_sample.configuration(self._constants, self.q)[1]
+            motion = rigid_sample.configuration(self._raw, self.q)[1]
             lower, upper = self._constants.lower, self._constants.upper
             raise WorkspaceError(
                 self.time,

@@ -25,7 +25,7 @@ from adaptive_force_control.plants.constrained_motion import (
     sliding_solve,
     static_force,
 )
-from adaptive_force_control.plants.constrained_system import smallest_singular_value
+from adaptive_force_control.plants.constrained_system import dot
 from adaptive_force_control.plants.spatial_friction import (
     CONTACT_LOST,
     PROCEED,
@@ -37,7 +37,8 @@ from adaptive_force_control.plants.spatial_friction import (
     solve_stuck,
     spatial_substep,
 )
-from adaptive_force_control.plants.stage_terms import KINEMATICS, PlantConstants, stage_terms
+from adaptive_force_control.plants.stage_terms import KINEMATICS, PlantConstants, constants_of, stage_terms
+from adaptive_force_control.small_linalg import matvec, smallest_singular_value
 
 #: what advance reports besides PROCEED and CONTACT_LOST: the configuration check after the sample failed
 SINGULAR = 2
@@ -62,7 +63,7 @@ def planar_slip_at_rest(plant: PlantConstants, q: np.ndarray, torque: np.ndarray
     for direction in (1.0, -1.0):
         slip = np.full(1, direction)
         qdd = sliding_solve(plant, q, qd, slip, torque)[0]
-        if motion_velocity(plant, q, qdd) @ slip > 0.0:
+        if dot(motion_velocity(plant, q, qdd), slip) > 0.0:
             return slip
     return zero
 
@@ -88,7 +89,7 @@ def planar_substep(
     q1, qd1, normal = rk4(plant, q, qd, slip, torque, h)
     if contact_lost(plant, normal, report):
         return CONTACT_LOST
-    if plant.has_friction and motion_velocity(plant, q1, qd1) @ slip < 0.0:
+    if plant.has_friction and dot(motion_velocity(plant, q1, qd1), slip) < 0.0:
         crossing = locate_reversal(plant, q, qd, slip, torque, h, ALONG_SLIP, slip)
         q1, qd1, _ = rk4(plant, q, qd, slip, torque, crossing)
         q1 = project_position(plant, q1, drift)[0]
@@ -104,16 +105,14 @@ def planar_substep(
 
 
 @kernel
-def configuration(plant: PlantConstants, q: np.ndarray) -> tuple[float, np.ndarray]:
-    """sigma_min(J_q) and r_p at q (what the check after each sample looks at)."""
+def _configuration(plant: PlantConstants, q: np.ndarray) -> tuple[float, np.ndarray]:
     r, jq = geometry(plant, q)
     return smallest_singular_value(jq), r[plant.constraints :]
 
 
 @kernel
-def configuration_fault(plant: PlantConstants, q: np.ndarray) -> int:
-    """SINGULAR when J_q is singular at q, WORKSPACE when r_p left the surface's range, else PROCEED."""
-    smallest, motion = configuration(plant, q)
+def _configuration_fault(plant: PlantConstants, q: np.ndarray) -> int:
+    smallest, motion = _configuration(plant, q)
     if smallest < plant.min_singular_value:
         return SINGULAR
     if (motion < plant.lower).any() or (motion > plant.upper).any():
@@ -121,9 +120,22 @@ def configuration_fault(plant: PlantConstants, q: np.ndarray) -> int:
     return PROCEED
 
 
+# ---------------------------------------------------- entry points (``constants``: tuple(PlantConstants))
+@kernel
+def configuration(constants: tuple, q: np.ndarray) -> tuple[float, np.ndarray]:
+    """sigma_min(J_q) and r_p at q (what the check after each sample looks at)."""
+    return _configuration(constants_of(constants), q)
+
+
+@kernel
+def configuration_fault(constants: tuple, q: np.ndarray) -> int:
+    """SINGULAR when J_q is singular at q, WORKSPACE when r_p left the surface's range, else PROCEED."""
+    return _configuration_fault(constants_of(constants), q)
+
+
 @kernel
 def advance(
-    plant: PlantConstants,
+    constants: tuple,
     q: np.ndarray,
     qd: np.ndarray,
     slip: np.ndarray,
@@ -141,6 +153,7 @@ def advance(
     report (lambda when the contact is lost) are updated in place; returns PROCEED, CONTACT_LOST,
     SINGULAR or WORKSPACE (the state is then where the fault was found).
     """
+    plant = constants_of(constants)
     h = duration / substeps
     for index in range(substeps):
         if plant.spatial:
@@ -149,14 +162,15 @@ def advance(
             status = planar_substep(plant, q, qd, slip, torque, start + index * h, h, drift, reversals, report)
         if status != PROCEED:
             return status
-    return configuration_fault(plant, q)
+    return _configuration_fault(plant, q)
 
 
 @kernel
 def contact_force(
-    plant: PlantConstants, q: np.ndarray, qd: np.ndarray, slip: np.ndarray, torque: np.ndarray
+    constants: tuple, q: np.ndarray, qd: np.ndarray, slip: np.ndarray, torque: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """The Cartesian contact force F of (3) and lambda at a state, under ``torque``."""
+    plant = constants_of(constants)
     if stuck(plant, slip) and plant.spatial:
         _, force, normal, _ = solve_stuck(plant, q, qd, torque)
         return force, normal
@@ -164,15 +178,16 @@ def contact_force(
         force, normal, _ = static_force(plant, q, torque)
         return force, normal
     _, normal, directions = sliding_solve(plant, q, qd, slip, torque)
-    return directions @ normal, normal
+    return matvec(directions, normal), normal
 
 
 @kernel
-def initial_slip(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, torque: np.ndarray) -> np.ndarray:
+def initial_slip(constants: tuple, q: np.ndarray, qd: np.ndarray, torque: np.ndarray) -> np.ndarray:
     """Sliding direction of a state (zero without friction, where it plays no part)."""
+    plant = constants_of(constants)
     if plant.spatial:
         terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
-        velocity = terms.jacobian @ qd
+        velocity = matvec(terms.jacobian, qd)
         if length(velocity[: plant.held]) == 0.0:
             return slip_at_rest(plant, q, qd, torque)
         return sliding_direction(plant, terms.task_jacobian, velocity, np.zeros(0))
@@ -181,3 +196,9 @@ def initial_slip(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, torque: n
     if speed == 0.0 or not plant.has_friction:
         return planar_slip_at_rest(plant, q, torque)
     return velocity / speed
+
+
+@kernel
+def motion_velocity_at(constants: tuple, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """dr_p/dt at a joint state."""
+    return motion_velocity(constants_of(constants), q, qd)

@@ -32,8 +32,10 @@ from adaptive_force_control.plants.constrained_motion import (
     rk4,
     sliding_solve,
 )
-from adaptive_force_control.plants.constrained_system import constrained_solve, inverse, solve
+from adaptive_force_control.plants.constrained_system import constrained_solve, dot
 from adaptive_force_control.plants.stage_terms import DYNAMICS, KINEMATICS, RATES, PlantConstants, stage_terms
+from adaptive_force_control.small_linalg import inverse, matmul, matvec, matvec_transposed, solve_vector
+from adaptive_force_control.surfaces.surface_kernels import normal_component
 
 _ONSET_ITERATIONS = 8
 #: lambda above this (N) means the surface would have to pull on the end effector
@@ -46,7 +48,7 @@ CONTACT_LOST = 1
 @kernel
 def length(vector: np.ndarray) -> float:
     """|vector| (as numpy.linalg.norm computes it: the square root of the dot product)."""
-    return np.sqrt(vector @ vector)
+    return np.sqrt(dot(vector, vector))
 
 
 @kernel
@@ -63,7 +65,7 @@ def sliding_direction(plant: PlantConstants, task_jacobian: np.ndarray, xd: np.n
     """Unit direction of dr_p/dt when the contact point slides, else ``slip`` (the onset direction)."""
     if length(xd[: plant.held]) == 0.0:
         return slip
-    motion_velocity = np.ascontiguousarray(task_jacobian[plant.constraints :]) @ xd
+    motion_velocity = matvec(task_jacobian[plant.constraints :], xd)
     return motion_velocity / length(motion_velocity)
 
 
@@ -71,7 +73,7 @@ def sliding_direction(plant: PlantConstants, task_jacobian: np.ndarray, xd: np.n
 def holding_rows(plant: PlantConstants, q: np.ndarray) -> np.ndarray:
     """The rows of J_q that hold the contact point: r_f and its tangential r_p entries."""
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
-    return np.ascontiguousarray(terms.task_jacobian[: plant.held]) @ terms.jacobian
+    return matmul(terms.task_jacobian[: plant.held], terms.jacobian)
 
 
 @kernel
@@ -82,27 +84,27 @@ def solve_stuck(
     held, m = plant.held, plant.constraints
     terms = stage_terms(plant, q, qd, np.zeros(0), KINEMATICS | RATES | DYNAMICS)
     holding = np.ascontiguousarray(terms.task_jacobian[:held])
-    rows = holding @ terms.jacobian
-    rows_dot = np.ascontiguousarray(terms.task_jacobian_dot[:held]) @ terms.jacobian + holding @ terms.jacobian_dot
+    rows = matmul(holding, terms.jacobian)
+    rows_dot = matmul(terms.task_jacobian_dot[:held], terms.jacobian) + matmul(holding, terms.jacobian_dot)
     inertia_inverse = inverse(terms.inertia)
-    qdd, multipliers = constrained_solve(inertia_inverse, rows.T, rows, -rows_dot @ qd, torque - terms.bias)
-    force = holding.T @ multipliers
+    qdd, multipliers = constrained_solve(inertia_inverse, rows.T, rows, matvec(-rows_dot, qd), torque - terms.bias)
+    force = matvec_transposed(holding, multipliers)
     normals = np.ascontiguousarray(terms.task_jacobian[:m])
-    return qdd, force, solve(normals @ normals.T, normals @ force), terms.task_jacobian
+    return qdd, force, normal_component(normals, force), terms.task_jacobian
 
 
 @kernel
 def inside_cone(plant: PlantConstants, task_jacobian: np.ndarray, force: np.ndarray, normal: np.ndarray) -> bool:
     """|F_t| <= mu |lambda| for the contact force F (one constraint)."""
     normals = np.ascontiguousarray(task_jacobian[: plant.constraints])
-    tangential = (force - normals.T @ normal)[: plant.held]
+    tangential = (force - matvec_transposed(normals, normal))[: plant.held]
     return length(tangential) <= np.sum(plant.mu * np.abs(normal))
 
 
 @kernel
 def motion_direction(plant: PlantConstants, task_jacobian: np.ndarray, cartesian_direction: np.ndarray) -> np.ndarray:
     """Unit dr_p for the contact point moving along ``cartesian_direction`` (orientation still)."""
-    motion = np.ascontiguousarray(task_jacobian[plant.constraints :, : plant.held]) @ cartesian_direction
+    motion = matvec(task_jacobian[plant.constraints :, : plant.held], cartesian_direction)
     return motion / length(motion)
 
 
@@ -116,14 +118,14 @@ def release_direction(
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
     task_jacobian = terms.task_jacobian
     normals = np.ascontiguousarray(task_jacobian[:m])
-    tangential = force - normals.T @ solve(normals @ normals.T, normals @ force)
+    tangential = force - matvec_transposed(normals, normal_component(normals, force))
     direction = tangential[:held] / length(tangential[:held])
     normal_block = np.ascontiguousarray(normals[:, :held])
     for _ in range(_ONSET_ITERATIONS):
         slip = motion_direction(plant, task_jacobian, direction)
         qdd = sliding_solve(plant, q, qd, slip, torque)[0]
-        acceleration = (terms.jacobian @ qdd)[:held]
-        acceleration = acceleration - normal_block.T @ (normal_block @ acceleration)
+        acceleration = matvec(terms.jacobian, qdd)[:held]
+        acceleration = acceleration - matvec_transposed(normal_block, matvec(normal_block, acceleration))
         size = length(acceleration)
         if size == 0.0:
             break
@@ -173,10 +175,10 @@ def tangential_direction(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, s
     """The contact point's velocity, or (at rest) the Cartesian direction of ``slip``."""
     held, m = plant.held, plant.constraints
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
-    velocity = (terms.jacobian @ qd)[:held]
+    velocity = matvec(terms.jacobian, qd)[:held]
     if velocity.any():
         return velocity
-    return solve(terms.task_jacobian, np.concatenate((np.zeros(m), slip)))[:held]
+    return solve_vector(terms.task_jacobian, np.concatenate((np.zeros(m), slip)))[:held]
 
 
 @kernel
@@ -208,7 +210,7 @@ def spatial_substep(
     if contact_lost(plant, normal, report):
         return CONTACT_LOST
     terms = stage_terms(plant, q1, np.zeros_like(q1), np.zeros(0), KINEMATICS)
-    if (terms.jacobian @ qd1)[:held] @ direction < 0.0:
+    if dot(matvec(terms.jacobian, qd1)[:held], direction) < 0.0:
         crossing = locate_reversal(plant, q, qd, slip, torque, h, ALONG_DIRECTION, direction)
         q1, qd1, _ = rk4(plant, q, qd, slip, torque, crossing)
         q[:] = project_position(plant, q1, drift)[0]
@@ -222,7 +224,7 @@ def spatial_substep(
     q[:], rows = project_position(plant, q1, drift)
     qd[:] = project_velocity(rows, qd1)
     terms = stage_terms(plant, q, np.zeros_like(q), np.zeros(0), KINEMATICS)
-    velocity = terms.jacobian @ qd
+    velocity = matvec(terms.jacobian, qd)
     if length(velocity[:held]) < plant.stick_speed:
         qd[:] = project_velocity(holding_rows(plant, q), qd)
         _add_reversal(reversals, start + h)

@@ -3,9 +3,10 @@
 The compiled plant (``constrained_motion``, ``spatial_friction``, ``rigid_sample``) needs, at
 each state it visits, x, J, dJ/dt of the robot (eq. 1's kinematics), M(q, beta), C qd + g and g,
 and the surface's r, J_x, dJ_x/dt (eqs. 4 and 6) and friction directions W (eq. 3). A plant's
-``PlantConstants`` say where they come from: the robot's and the surface's own methods, reached
-from compiled code by one object-mode call per state (a URDF arm's pinocchio terms are C++ calls
-made from Python; the kernels do the algebra around them).
+``PlantConstants`` say where they come from: the surface's kernels (``surface_kernels``), the
+robot's kernels (``model_kernels``) when it has a kernel kind (the SCARA: the whole sample is then
+compiled code), else the robot's own methods, reached by one object-mode call per state (a URDF
+arm's pinocchio terms are C++ calls made from Python; the kernels do the algebra around them).
 """
 
 from __future__ import annotations
@@ -18,9 +19,13 @@ import numba
 import numpy as np
 
 from adaptive_force_control.compiled import kernel
+from adaptive_force_control.models.model_kernels import model_bias_forces, model_inertia, model_kinematics
 from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.surfaces.surface import ConstraintSurface
+from adaptive_force_control.small_linalg import matvec
+from adaptive_force_control.surfaces.surface_kernels import surface_friction_directions, surface_task_frame
 
+#: the model kind of a robot without kernels (its terms come from its Python methods)
+PYTHON_MODEL = -1
 #: what a request asks for (bits): x, J, r, J_x; dJ/dt and dJ_x/dt; M and C qd + g; g; W
 KINEMATICS = 1
 RATES = 2
@@ -31,13 +36,17 @@ FRICTION = 16
 # the object-mode call below holds the GIL for its pinocchio or numpy calls: numba says so at compile time
 warnings.filterwarnings("ignore", "Code running in object mode won't allow parallel execution", numba.NumbaWarning)
 
-_REGISTRY: dict[int, tuple[RobotModel, ConstraintSurface, np.ndarray]] = {}
+_REGISTRY: dict[int, tuple[RobotModel, np.ndarray]] = {}
 
 
 class PlantConstants(NamedTuple):
     """What the compiled plant knows of its robot, surface and contact (fixed over a run)."""
 
-    handle: int  # the registry entry of the robot and surface (see register)
+    model_kind: int  # models.model_kernels' kind, or PYTHON_MODEL
+    model_parameters: np.ndarray
+    surface_kind: int  # surfaces.surface_kernels' kind
+    surface_parameters: np.ndarray
+    handle: int  # the registry entry of a PYTHON_MODEL robot (see register)
     beta: np.ndarray  # the true parameters
     mu: np.ndarray  # the true friction coefficients, one per constraint
     has_friction: bool
@@ -49,6 +58,16 @@ class PlantConstants(NamedTuple):
     lower: np.ndarray  # r_p's range over which the surface exists
     upper: np.ndarray
     min_singular_value: float
+
+
+@kernel
+def constants_of(raw: tuple) -> PlantConstants:
+    """The PlantConstants of ``tuple(constants)``: Python hands the compiled entry points a plain
+    tuple (numba types it several times faster than a named one at every call)."""
+    return PlantConstants(
+        raw[0], raw[1], raw[2], raw[3], raw[4], raw[5], raw[6], raw[7],
+        raw[8], raw[9], raw[10], raw[11], raw[12], raw[13], raw[14], raw[15],
+    )  # fmt: skip
 
 
 class StageTerms(NamedTuple):
@@ -66,55 +85,62 @@ class StageTerms(NamedTuple):
     friction: np.ndarray  # W(x, slip), (n, m)
 
 
-def register(owner: object, model: RobotModel, surface: ConstraintSurface, beta: np.ndarray) -> int:
-    """The handle through which compiled code reaches ``model`` and ``surface``; dropped with ``owner``."""
+def register(owner: object, model: RobotModel, beta: np.ndarray) -> int:
+    """The handle through which compiled code reaches a robot's Python methods; dropped with ``owner``."""
     handle = id(owner)
-    _REGISTRY[handle] = (model, surface, beta)
+    _REGISTRY[handle] = (model, beta)
     weakref.finalize(owner, _REGISTRY.pop, handle, None)
     return handle
 
 
-def _fill(handle: int, q: np.ndarray, qd: np.ndarray, slip: np.ndarray, what: int, terms: StageTerms) -> None:
-    """Fill ``terms`` at (q, qd, slip) from the registered robot's and surface's methods."""
-    model, surface, beta = _REGISTRY[handle]
+def _fill(
+    handle: int,
+    q: np.ndarray,
+    qd: np.ndarray,
+    what: int,
+    x: np.ndarray,
+    jacobian: np.ndarray,
+    jacobian_dot: np.ndarray,
+    inertia: np.ndarray,
+    bias: np.ndarray,
+    gravity: np.ndarray,
+) -> None:
+    """Fill the robot's terms at (q, qd) from the registered robot's methods (plain arrays: the cheapest
+    values to hand from compiled code to Python)."""
+    model, beta = _REGISTRY[handle]
     if what & RATES:
-        x, jacobian, jacobian_dot = model.kinematics(q, qd)
-        r, task_jacobian, task_jacobian_dot = surface.task_frame(x, jacobian @ qd)
-        for target, value in zip(
-            terms[:6], (x, jacobian, jacobian_dot, r, task_jacobian, task_jacobian_dot), strict=True
-        ):
-            target[...] = value
-    elif what & KINEMATICS:
-        terms.x[...] = x = model.forward_kinematics(q)
-        terms.jacobian[...] = model.jacobian(q)
-        terms.r[...] = surface.task_coordinates(x)
-        terms.task_jacobian[...] = surface.task_jacobian(x)
+        x[:], jacobian[:], jacobian_dot[:] = model.kinematics(q, qd)
+    else:
+        x[:], jacobian[:] = model.forward_kinematics(q), model.jacobian(q)
     if what & DYNAMICS:
-        terms.inertia[...] = model.inertia(q, beta)
-        terms.bias[...] = model.bias_forces(q, qd, beta)
+        inertia[:], bias[:] = model.inertia(q, beta), model.bias_forces(q, qd, beta)
     if what & GRAVITY:
-        terms.gravity[...] = model.gravity(q, beta)
-    if what & FRICTION:
-        terms.friction[...] = surface.friction_directions(terms.x, slip, terms.task_jacobian)
+        gravity[:] = model.gravity(q, beta)
 
 
 @kernel
 def stage_terms(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, slip: np.ndarray, what: int) -> StageTerms:
-    """The terms ``what`` asks for at (q, qd, slip) (RATES brings KINEMATICS along; FRICTION needs KINEMATICS)."""
+    """The terms ``what`` asks for at (q, qd, slip) (KINEMATICS always; RATES adds the time derivatives)."""
     n, m = q.shape[0], plant.constraints
-    terms = StageTerms(
-        np.zeros(n),
-        np.zeros((n, n)),
-        np.zeros((n, n)),
-        np.zeros(n),
-        np.zeros((n, n)),
-        np.zeros((n, n)),
-        np.zeros((n, n)),
-        np.zeros(n),
-        np.zeros(n),
-        np.zeros((n, m)),
+    zero = np.zeros((n, n))
+    if plant.model_kind == PYTHON_MODEL:
+        x, jacobian, jacobian_dot = np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
+        inertia, bias, gravity = np.zeros((n, n)), np.zeros(n), np.zeros(n)
+        handle = plant.handle
+        with numba.objmode():
+            _fill(handle, q, qd, what, x, jacobian, jacobian_dot, inertia, bias, gravity)
+    else:
+        kind, parameters, beta = plant.model_kind, plant.model_parameters, plant.beta
+        x, jacobian, jacobian_dot = model_kinematics(kind, parameters, q, qd)
+        inertia, bias, gravity = zero, np.zeros(n), np.zeros(n)
+        if what & DYNAMICS:
+            inertia, bias = model_inertia(kind, parameters, q, beta), model_bias_forces(kind, parameters, q, qd, beta)
+        if what & GRAVITY:  # g(q) = C(q, 0) 0 + g(q)
+            gravity = model_bias_forces(kind, parameters, q, np.zeros(n), beta)
+    r, task_jacobian, task_jacobian_dot = surface_task_frame(
+        plant.surface_kind, plant.surface_parameters, x, matvec(jacobian, qd)
     )
-    handle = plant.handle
-    with numba.objmode():
-        _fill(handle, q, qd, slip, what, terms)
-    return terms
+    friction = np.zeros((n, m))
+    if what & FRICTION:
+        friction = surface_friction_directions(plant.surface_kind, plant.surface_parameters, x, slip, task_jacobian)
+    return StageTerms(x, jacobian, jacobian_dot, r, task_jacobian, task_jacobian_dot, inertia, bias, gravity, friction)
