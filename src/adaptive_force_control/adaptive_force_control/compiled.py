@@ -6,34 +6,26 @@ the implementation. ``NUMBA_DISABLE_JIT=1`` runs the very same functions interpr
 debugging and coverage); there is no separate interpreted copy.
 
 The cache lives in a user cache folder, not beside the sources (an installed package's folder
-may be read-only, and two checkouts must not share stale entries):
-``$AFC_NUMBA_CACHE_DIR``, else ``$XDG_CACHE_HOME/adaptive_force_control/numba`` (default
-``~/.cache/...``). A numba cache dir already set (``NUMBA_CACHE_DIR``) wins over both.
+may be read-only): ``$AFC_NUMBA_CACHE_DIR``, else ``$XDG_CACHE_HOME/adaptive_force_control/numba``
+(default ``~/.cache/...``), in a subfolder named by a digest of the package's sources and numba's
+version. numba checks only a cached function's own file, while a caller's entry holds its callees'
+compiled code: an edit to a callee in another module (or an upgrade) would leave callers running
+the old callee. With the digest, any change to the sources starts a fresh cache; the stale
+folders are removed by ``prune_stale_caches`` (the warm-up command calls it). A numba cache dir
+already set (``NUMBA_CACHE_DIR``) wins over all of this, as it is.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from pathlib import Path
 from typing import TypeVar
 
-CACHE_VARIABLE = "AFC_NUMBA_CACHE_DIR"
-
-
-def cache_directory() -> Path:
-    """Where the compiled kernels are cached (see the module docstring)."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return Path(os.environ["NUMBA_CACHE_DIR"])
-    if os.environ.get(CACHE_VARIABLE):
-        return Path(os.environ[CACHE_VARIABLE])
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "adaptive_force_control" / "numba"
-
+from adaptive_force_control.kernel_cache import cache_directory
 
 os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_directory()))
 
-import numba  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
+import numba
 
 F = TypeVar("F", bound=Callable)
 
