@@ -34,7 +34,7 @@ from adaptive_force_control.control.task_space import SingularJacobianError
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.plants import rigid_sample
 from adaptive_force_control.plants.plant_interface import ContactLostError, PlantMeasurement, WorkspaceError
-from adaptive_force_control.plants.stage_terms import PYTHON_MODEL, PlantConstants, register
+from adaptive_force_control.plants.stage_terms import PYTHON_MODEL, PlantConstants, memo_buffer, register
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 
 
@@ -117,6 +117,7 @@ class ConstrainedPlant:
             np.asarray(lower, dtype=float),
             np.asarray(upper, dtype=float),
             self.min_singular_value,
+            memo_buffer(model.dof),
         )
         #: what the compiled entry points take (a plain tuple, see stage_terms.constants_of)
         self._raw = tuple(self._constants)
@@ -127,6 +128,25 @@ class ConstrainedPlant:
         self.reversals: list[float] = []  # times the sliding velocity reached zero (with friction)
         self._check(rigid_sample.configuration_fault(self._raw, self.q))
         self.slip = rigid_sample.initial_slip(self._raw, self.q, self.qd, self.torque)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load the sample's kernels from numba's cache (or compile them) now, not at the first step or
+        measurement: one measurement and one zero-length sample, on copies of the state."""
+        rigid_sample.contact_force(self._raw, self.q, self.qd, self.slip, self.torque)
+        rigid_sample.advance(
+            self._raw,
+            self.q.copy(),
+            self.qd.copy(),
+            self.slip.copy(),
+            self.torque.copy(),
+            self.time,
+            0.0,
+            self.substeps,
+            np.zeros(1),
+            np.zeros_like(self._reversal_record),
+            np.zeros_like(self._report),
+        )
 
     @property
     def max_constraint_drift(self) -> float:

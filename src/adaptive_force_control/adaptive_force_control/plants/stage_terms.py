@@ -58,6 +58,8 @@ class PlantConstants(NamedTuple):
     lower: np.ndarray  # r_p's range over which the surface exists
     upper: np.ndarray
     min_singular_value: float
+    #: a cache, not a constant: the last x(q), J(q) a PYTHON_MODEL robot gave, [valid, q, x, J (row major)]
+    memo: np.ndarray
 
 
 @kernel
@@ -66,7 +68,7 @@ def constants_of(raw: tuple) -> PlantConstants:
     tuple (numba types it several times faster than a named one at every call)."""
     return PlantConstants(
         raw[0], raw[1], raw[2], raw[3], raw[4], raw[5], raw[6], raw[7],
-        raw[8], raw[9], raw[10], raw[11], raw[12], raw[13], raw[14], raw[15],
+        raw[8], raw[9], raw[10], raw[11], raw[12], raw[13], raw[14], raw[15], raw[16],
     )  # fmt: skip
 
 
@@ -93,29 +95,64 @@ def register(owner: object, model: RobotModel, beta: np.ndarray) -> int:
     return handle
 
 
-def _fill(
-    handle: int,
-    q: np.ndarray,
-    qd: np.ndarray,
-    what: int,
-    x: np.ndarray,
-    jacobian: np.ndarray,
-    jacobian_dot: np.ndarray,
-    inertia: np.ndarray,
-    bias: np.ndarray,
-    gravity: np.ndarray,
-) -> None:
-    """Fill the robot's terms at (q, qd) from the registered robot's methods (plain arrays: the cheapest
-    values to hand from compiled code to Python)."""
+def memo_buffer(dof: int) -> np.ndarray:
+    """An empty PlantConstants.memo for a robot of ``dof`` joints."""
+    return np.zeros(1 + 2 * dof + dof * dof)
+
+
+def _fill(handle: int, q: np.ndarray, qd: np.ndarray, what: int, out: np.ndarray) -> None:
+    """Write the registered robot's terms at (q, qd) into ``out``: x, J, dJ/dt, M, C qd + g, g (matrices
+    row major; one flat array is the cheapest value to hand from compiled code to Python and back)."""
     model, beta = _REGISTRY[handle]
+    n = q.shape[0]
+    size = n * n
     if what & RATES:
-        x[:], jacobian[:], jacobian_dot[:] = model.kinematics(q, qd)
+        x, jacobian, jacobian_dot = model.kinematics(q, qd)
+        out[n + size : n + 2 * size] = jacobian_dot.ravel()
     else:
-        x[:], jacobian[:] = model.forward_kinematics(q), model.jacobian(q)
+        x, jacobian = model.forward_kinematics(q), model.jacobian(q)
+    out[:n] = x
+    out[n : n + size] = jacobian.ravel()
     if what & DYNAMICS:
-        inertia[:], bias[:] = model.inertia(q, beta), model.bias_forces(q, qd, beta)
+        out[n + 2 * size : n + 3 * size] = model.inertia(q, beta).ravel()
+        out[n + 3 * size : 2 * n + 3 * size] = model.bias_forces(q, qd, beta)
     if what & GRAVITY:
-        gravity[:] = model.gravity(q, beta)
+        out[2 * n + 3 * size :] = model.gravity(q, beta)
+
+
+@kernel
+def _matrix(values: np.ndarray, start: int, n: int) -> np.ndarray:
+    """The n x n matrix stored row major in values[start:]."""
+    matrix = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            matrix[i, j] = values[start + i * n + j]
+    return matrix
+
+
+@kernel
+def _python_robot(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, what: int) -> tuple:
+    """x, J, dJ/dt, M, C qd + g, g of a PYTHON_MODEL robot: one object-mode call, or the memo for x, J."""
+    n, memo = q.shape[0], plant.memo
+    size = n * n
+    out = np.zeros(3 * n + 3 * size)
+    if what == KINEMATICS and memo[0] == 1.0 and np.all(memo[1 : 1 + n] == q):
+        out[: n + size] = memo[1 + n :]
+    else:
+        handle = plant.handle
+        with numba.objmode():
+            _fill(handle, q, qd, what, out)
+        memo[0] = 1.0
+        memo[1 : 1 + n] = q
+        memo[1 + n :] = out[: n + size]
+    return (
+        out[:n].copy(),
+        _matrix(out, n, n),
+        _matrix(out, n + size, n),
+        _matrix(out, n + 2 * size, n),
+        out[n + 3 * size : 2 * n + 3 * size].copy(),
+        out[2 * n + 3 * size :].copy(),
+    )
 
 
 @kernel
@@ -124,11 +161,7 @@ def stage_terms(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, slip: np.n
     n, m = q.shape[0], plant.constraints
     zero = np.zeros((n, n))
     if plant.model_kind == PYTHON_MODEL:
-        x, jacobian, jacobian_dot = np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
-        inertia, bias, gravity = np.zeros((n, n)), np.zeros(n), np.zeros(n)
-        handle = plant.handle
-        with numba.objmode():
-            _fill(handle, q, qd, what, x, jacobian, jacobian_dot, inertia, bias, gravity)
+        x, jacobian, jacobian_dot, inertia, bias, gravity = _python_robot(plant, q, qd, what)
     else:
         kind, parameters, beta = plant.model_kind, plant.model_parameters, plant.beta
         x, jacobian, jacobian_dot = model_kinematics(kind, parameters, q, qd)
