@@ -24,8 +24,9 @@ from adaptive_force_control import kernel_cache
 
 os.environ.setdefault("NUMBA_CACHE_DIR", str(kernel_cache.cache_directory()))
 
-import numba  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported)
-from numba.core import caching, config  # noqa: E402
+# numba reads NUMBA_CACHE_DIR when it is imported: after the line above
+import numba
+from numba.core import caching, config
 
 #: the package whose kernels PackageCacheLocator places
 PACKAGE = __name__.split(".")[0]
