@@ -11,24 +11,14 @@ from pathlib import Path
 
 import pytest
 
+from adaptive_force_control.kernel_cache import KERNEL_LAYER
 from support.paths import ROOT
 
 CORE = ROOT / "src" / "adaptive_force_control" / "adaptive_force_control"
 ROS = ROOT / "src" / "adaptive_force_control_ros" / "adaptive_force_control_ros"
 #: the core's layers, bottom up: a module may import its own layer's and the lower ones', never a higher one's
 LAYERS = (
-    (
-        "kernel_cache",
-        "compiled",
-        "small_linalg",
-        "series_statistics",
-        "models",
-        "surfaces",
-        "trajectories",
-        "sensing",
-        "plants",
-        "control",
-    ),
+    KERNEL_LAYER,  # the compiled kernels' cache is keyed by this layer's sources alone
     ("simulation",),
     ("configuration",),
     ("analysis", "runners", "sweeps"),

@@ -14,6 +14,7 @@ import argparse
 import hashlib
 import os
 import shutil
+import time
 from importlib.metadata import version
 from pathlib import Path
 
@@ -21,10 +22,37 @@ CACHE_VARIABLE = "AFC_NUMBA_CACHE_DIR"
 PACKAGE = Path(__file__).resolve().parent
 
 
+#: the core's lowest layer: every kernel lives in it and imports nothing above it (tests/core/test_architecture.py)
+KERNEL_LAYER = (
+    "kernel_cache",
+    "compiled",
+    "small_linalg",
+    "series_statistics",
+    "models",
+    "surfaces",
+    "trajectories",
+    "sensing",
+    "plants",
+    "control",
+)
+
+
+def kernel_sources() -> list[Path]:
+    """The source files compiled code can depend on: the modules and packages of KERNEL_LAYER."""
+    files = []
+    for name in KERNEL_LAYER:
+        module = PACKAGE / f"{name}.py"
+        files.extend([module] if module.is_file() else sorted((PACKAGE / name).rglob("*.py")))
+    return files
+
+
 def sources_digest() -> str:
-    """A digest of every source file of the package (path and bytes) and of numba's version."""
+    """A digest of the kernel layer's source files (path and bytes) and of numba's version.
+
+    An edit above that layer (configuration, runners, ...) cannot change compiled code and keeps the cache.
+    """
     digest = hashlib.sha1(version("numba").encode())
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in kernel_sources():
         digest.update(str(path.relative_to(PACKAGE)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -45,24 +73,39 @@ def cache_directory() -> Path:
     return cache_root() / sources_digest()
 
 
-def prune_stale_caches() -> list[Path]:
-    """Remove the caches of other sources' digests under ``cache_root()``; the folders removed."""
+def prune_stale_caches(unused_for_days: float = 14.0) -> list[Path]:
+    """Remove the caches of other sources' digests under ``cache_root()`` not used for ``unused_for_days``.
+
+    Used means warmed or asked ``is_warm`` (each touches the folder's marker): two checkouts of other
+    sources (a yardstick beside the tree) keep their caches while both are in use.
+    """
     current = cache_directory()
     root = cache_root()
     if current.parent != root or not root.is_dir():
         return []
-    stale = [path for path in root.iterdir() if path.is_dir() and path != current]
+    horizon = time.time() - unused_for_days * 86400.0
+    stale = [path for path in root.iterdir() if path.is_dir() and path != current and _last_use(path) < horizon]
     for path in stale:
         shutil.rmtree(path, ignore_errors=True)
     return stale
+
+
+def _last_use(folder: Path) -> float:
+    """When the cache in ``folder`` was last warmed or found warm (its marker's mtime, else the folder's)."""
+    marker = folder / WARM_MARKER
+    return (marker if marker.is_file() else folder).stat().st_mtime
 
 
 WARM_MARKER = ".warm"
 
 
 def is_warm() -> bool:
-    """Whether the warm-up filled the cache of these sources (its marker is there)."""
-    return (cache_directory() / WARM_MARKER).is_file()
+    """Whether the warm-up filled the cache of these sources (its marker is there; a use: touched)."""
+    marker = cache_directory() / WARM_MARKER
+    if not marker.is_file():
+        return False
+    marker.touch()
+    return True
 
 
 def mark_warm() -> None:
