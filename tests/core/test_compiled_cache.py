@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -112,3 +114,22 @@ def test_the_cache_is_warm_once_marked_and_cold_again_after_an_edit(sources: Pat
     (sources / "compiled.py").write_text("x = 2\n")
     assert not kernel_cache.is_warm()
     assert kernel_cache.main(["--is-warm"]) == 1
+
+
+def test_kernels_are_cached_in_the_folder_even_when_numba_was_imported_first(tmp_path: Path):
+    """A program that imports numba before the package (numba then read no cache folder) caches a kernel in
+    the package's folder all the same, never beside the sources."""
+    script = (
+        "import numba, numpy\n"
+        "from adaptive_force_control import small_linalg\n"
+        "small_linalg.inverse(numpy.eye(2))\n"
+        "print(numba.config.CACHE_DIR)\n"
+    )
+    environment = {key: value for key, value in os.environ.items() if key != "NUMBA_CACHE_DIR"}
+    environment[kernel_cache.CACHE_VARIABLE] = str(tmp_path)
+    printed = subprocess.run(
+        [sys.executable, "-c", script], env=environment, capture_output=True, text=True, check=True
+    ).stdout
+    folder = Path(printed.strip())
+    assert folder.parent == tmp_path
+    assert any(folder.rglob("*.nbi")), "no cache entry written in the package's cache folder"

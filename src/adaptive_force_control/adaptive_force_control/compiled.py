@@ -24,9 +24,11 @@ from adaptive_force_control import kernel_cache
 
 os.environ.setdefault("NUMBA_CACHE_DIR", str(kernel_cache.cache_directory()))
 
-# numba reads NUMBA_CACHE_DIR when it is imported: after the line above
 import numba
 from numba.core import caching, config
+
+if not config.CACHE_DIR:  # numba was imported before this module: it read no cache folder then
+    config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 
 #: the package whose kernels PackageCacheLocator places
 PACKAGE = __name__.split(".")[0]
