@@ -132,7 +132,7 @@ def test_a_nodes_configuration_error_ends_the_composed_process_naming_the_node(t
 
 def test_ctrl_c_stops_the_all_in_one_run_cleanly_with_the_bag_readable(tmp_path):
     script = subprocess.Popen(
-        ["./run.sh", "--composed", "--recorder-in-process", "--duration", "60.0", "--out", str(tmp_path)],
+        ["./run.sh", "--composed", "--recorder-in-process", "--duration", "600.0", "--out", str(tmp_path)],
         cwd=ROOT,
         env=isolated_env(),
         stdout=subprocess.PIPE,
@@ -142,7 +142,7 @@ def test_ctrl_c_stops_the_all_in_one_run_cleanly_with_the_bag_readable(tmp_path)
     try:
         log = tmp_path / "logs" / "composed_stack.log"
         poll_until(
-            lambda: log.exists() and "sim time 1.00 / 60.00 s" in log.read_text(), "t = 1 s", 120, process=script
+            lambda: log.exists() and "sim time 1.00 / 600.00 s" in log.read_text(), "t = 1 s", 120, process=script
         )
         script.send_signal(signal.SIGINT)
         _, stderr = script.communicate(timeout=60)
