@@ -32,6 +32,8 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from yardstick import tree_env
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "src" / "adaptive_force_control"), str(ROOT / "src" / "adaptive_force_control_ros")]
 
@@ -91,11 +93,6 @@ print(json.dumps({"seconds": seconds, "loop_seconds": summary["rerun_seconds"], 
                   "decoded": count, "samples": summary["rerun_samples"],
                   "max_diff": summary["max_abs_torque_difference"]}))
 """
-
-
-def tree_env(tree: Path) -> dict[str, str]:
-    sources = [tree / "src" / "adaptive_force_control", tree / "src" / "adaptive_force_control_ros"]
-    return {**os.environ, "PYTHONPATH": ":".join(str(path) for path in sources), "PYTHONUNBUFFERED": "1"}
 
 
 def ros_env(tree: Path) -> dict[str, str]:

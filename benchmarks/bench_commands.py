@@ -13,13 +13,14 @@ machines vary up to 5x from day to day: compare the ratio. Medians over the repe
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from yardstick import tree_env
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,13 +29,10 @@ def timed(tree: Path | None, duration: float) -> float:
     """Wall seconds of one in-process run of the baseline for ``duration`` s (None: this tree)."""
     with tempfile.TemporaryDirectory() as out:
         arguments = ["--in-process", "--duration", str(duration), "--no-figures", "--out", out]
-        if tree is None:
-            command, env = [sys.executable, "-m", "adaptive_force_control.runners.cli", *arguments], dict(os.environ)
-        else:
-            env = {**os.environ, "PYTHONPATH": str(tree / "src" / "adaptive_force_control")}
-            command = [sys.executable, "-m", "adaptive_force_control.cli", *arguments]
+        module = "adaptive_force_control.runners.cli" if tree is None else "adaptive_force_control.cli"
+        command = [sys.executable, "-m", module, *arguments]
         start = time.perf_counter()
-        subprocess.run(command, cwd=tree or ROOT, env=env, check=True, capture_output=True)
+        subprocess.run(command, cwd=tree or ROOT, env=tree_env(tree or ROOT), check=True, capture_output=True)
         return time.perf_counter() - start
 
 

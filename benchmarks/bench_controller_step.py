@@ -15,12 +15,10 @@ machines vary up to 5x from day to day: compare the ratio.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
-import sys
 from pathlib import Path
+
+from yardstick import run_json
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = {"SCARA": "baseline.yaml", "UR5": "ur5_table.yaml"}
@@ -62,14 +60,7 @@ print(json.dumps({"median_us": float(np.median(steps)) / 1e3, "samples": len(ste
 
 def median_step(tree: Path, scenario: Path, seconds: float) -> dict:
     """The median controller step of one closed-loop run with the sources of ``tree`` first on the path."""
-    sources = [tree / "src" / "adaptive_force_control", tree / "src" / "adaptive_force_control_ros"]
-    env = {**os.environ, "PYTHONPATH": ":".join(str(path) for path in sources)}
-    result = subprocess.run(
-        [sys.executable, "-c", CODE, str(scenario), str(seconds)], env=env, capture_output=True, text=True
-    )
-    if result.returncode != 0:
-        raise SystemExit(f"the run in {tree} failed:\n{result.stderr}")
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    return run_json(tree, CODE, str(scenario), str(seconds))
 
 
 def main() -> None:

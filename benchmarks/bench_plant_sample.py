@@ -14,12 +14,10 @@ fraction of one core the SCARA's physics (``measure`` + ``step``) costs at a 1 k
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
-import sys
 from pathlib import Path
+
+from yardstick import run_json
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = {"SCARA": "baseline.yaml", "UR5": "ur5_table.yaml"}
@@ -70,19 +68,7 @@ print(json.dumps({"step_us": float(np.median(step_ns[1:])) / 1e3, "physics_us": 
 
 def timed(tree: Path, scenario: str, duration: float, sample_time: float = 0.0) -> dict:
     """Median plant timings of one closed-loop run with the sources of ``tree`` first on the path."""
-    sources = [tree / "src" / "adaptive_force_control", tree / "src" / "adaptive_force_control_ros"]
-    env = {**os.environ, "PYTHONPATH": ":".join(str(path) for path in sources)}
-    path = tree / "config" / "scenarios" / scenario
-    result = subprocess.run(
-        [sys.executable, "-c", CODE, str(path), str(duration), str(sample_time)],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    if result.returncode != 0:
-        raise RuntimeError(f"the run in {tree} of {scenario} failed:\n{result.stderr[-2000:]}")
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    return run_json(tree, CODE, str(tree / "config" / "scenarios" / scenario), str(duration), str(sample_time))
 
 
 def main() -> None:

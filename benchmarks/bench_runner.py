@@ -13,14 +13,11 @@ trees' series (the numbers must not move) and, per computed sample, what the dif
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
+from yardstick import run_json
 
 ROOT = Path(__file__).resolve().parents[1]
 #: runs in a fresh interpreter of the venv: the run's wall time, its samples and its series
@@ -44,16 +41,7 @@ print(json.dumps({"seconds": elapsed, "termination": result.termination, "series
 
 def timed_run(tree: Path, scenario: Path) -> dict:
     """One run of the scenario with the sources of ``tree`` first on the path."""
-    sources = [tree / "src" / "adaptive_force_control", tree / "src" / "adaptive_force_control_ros"]
-    env = {"PYTHONPATH": ":".join(str(path) for path in sources)}
-    result = subprocess.run(
-        [sys.executable, "-c", CODE, str(scenario)],
-        env={**os.environ, **env},
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    return run_json(tree, CODE, str(scenario))
 
 
 def largest_difference(a: dict, b: dict) -> tuple[float, str]:
