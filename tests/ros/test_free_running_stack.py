@@ -44,9 +44,9 @@ def lockstep_metrics():
     return compute_metrics(run(scenario).series)
 
 
-def run_free_running(out, *options):
+def run_free_running(out, *options, duration=DURATION):
     return subprocess.run(
-        ["./run.sh", "--free-running", *options, "--duration", str(DURATION), "--out", str(out), "--no-figures"],
+        ["./run.sh", "--free-running", *options, "--duration", str(duration), "--out", str(out), "--no-figures"],
         cwd=ROOT,
         env=isolated_env(),
         capture_output=True,
@@ -59,15 +59,7 @@ def test_the_driver_streams_at_the_rates_asked_for(tmp_path):
     """--state-rate 1000 --wrench-rate 250: joint states every 1 ms and wrenches every 4 ms, stamped by the
     driver on its own schedules (counted, not timed), the robot's loop at 1 kHz, the controller on T = 1 ms."""
     duration = 0.2
-    rates = ["--state-rate", "1000", "--wrench-rate", "250"]
-    result = subprocess.run(
-        ["./run.sh", "--free-running", *rates, "--duration", str(duration), "--out", str(tmp_path), "--no-figures"],
-        cwd=ROOT,
-        env=isolated_env(),
-        capture_output=True,
-        text=True,
-        timeout=240,
-    )
+    result = run_free_running(tmp_path, "--state-rate", "1000", "--wrench-rate", "250", duration=duration)
     assert result.returncode == 0, result.stdout + result.stderr
     stats = json.loads((tmp_path / "plant_stats.json").read_text())
     streamed = 1.0 + duration  # the second of pressing at rest first
