@@ -30,6 +30,7 @@ def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def test_an_edit_to_any_module_gives_a_new_cache_folder(sources: Path):
     before = kernel_cache.cache_directory()
+    assert kernel_cache.cache_directory(kernel_cache.sources_digest()) == before
     (sources / "models" / "kernels.py").write_text("y = 3\n")
     after = kernel_cache.cache_directory()
     assert after != before and after.parent == before.parent == kernel_cache.cache_root()

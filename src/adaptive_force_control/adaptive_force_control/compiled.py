@@ -22,18 +22,19 @@ from typing import TypeVar
 
 from adaptive_force_control import kernel_cache
 
-os.environ.setdefault("NUMBA_CACHE_DIR", str(kernel_cache.cache_directory()))
+#: the state of the sources every cache entry of this process is valid for
+SOURCES_DIGEST = kernel_cache.sources_digest()
 
-import numba
-from numba.core import caching, config
+os.environ.setdefault("NUMBA_CACHE_DIR", str(kernel_cache.cache_directory(SOURCES_DIGEST)))
+
+import numba  # noqa: E402  (numba reads NUMBA_CACHE_DIR when it is imported: after the line above)
+from numba.core import caching, config  # noqa: E402
 
 if not config.CACHE_DIR:  # numba was imported before this module: it read no cache folder then
     config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 
 #: the package whose kernels PackageCacheLocator places
 PACKAGE = __name__.split(".")[0]
-#: the state of the sources every cache entry of this process is valid for
-SOURCES_DIGEST = kernel_cache.sources_digest()
 
 
 class PackageCacheLocator(caching.UserProvidedCacheLocator):

@@ -66,11 +66,11 @@ def cache_root() -> Path:
     return base / "adaptive_force_control" / "numba"
 
 
-def cache_directory() -> Path:
-    """Where the compiled kernels of these sources are cached."""
+def cache_directory(digest: str | None = None) -> Path:
+    """Where the compiled kernels of these sources are cached (``digest``: their sources_digest(), if known)."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return Path(os.environ["NUMBA_CACHE_DIR"])
-    return cache_root() / sources_digest()
+    return cache_root() / (digest or sources_digest())
 
 
 def prune_stale_caches(unused_for_days: float = 14.0) -> list[Path]:
