@@ -10,8 +10,9 @@
 # /opt/ros/jazzy instead of PyPI), then colcon build of ros2_ws, then ros2 run of each node.
 FROM ros:jazzy
 
+# gcc and the Python headers: the install step builds the core's kernels into an ahead-of-time library
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends python3-venv python3-pip \
+    && apt-get install -y --no-install-recommends python3-venv python3-pip gcc python3-dev \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /ws

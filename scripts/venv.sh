@@ -1,8 +1,9 @@
 # Sourced by run.sh and test.sh: create .venv and install the pinned requirements and the project's
 # two packages (editable, so that `python -m adaptive_force_control...` and the tools' commands work
 # from the venv) once, and again whenever a requirements file or a package's setup changes; and the
-# core's compiled kernels warmed into numba's on-disk cache (runners.warm_cache) whenever the cache of
-# the current sources is not warm (after the install, after an edit). With a
+# core's compiled kernels warmed into numba's on-disk cache and built into their ahead-of-time library
+# (runners.warm_cache) whenever the cache of the current sources is not warm (after the install, after
+# an edit to the kernels' layer). With a
 # sourced ROS 2 install (a `ros2` command on PATH) the venv sees its packages; without one, ROS 2
 # Jazzy comes from PyPI. Our progress is shown; pip speaks only of errors.
 VENV="${VENV:-$PWD/.venv}"
@@ -40,10 +41,10 @@ ensure_venv() {
   # The kernels' cache is per state of the sources: warm it after an install and after any edit.
   if ! "$VENV/bin/python" -m adaptive_force_control.kernel_cache --is-warm; then
     started=$SECONDS
-    echo "compiling the core's kernels into numba's cache, once per state of the sources (1-3 minutes) ..." >&2
+    echo "compiling the core's kernels (numba's cache, then their library), once per state of the sources (3-6 minutes) ..." >&2
     "$VENV/bin/python" -m adaptive_force_control.runners.warm_cache --scenarios-dir config/scenarios --indent 2 >&2 \
       || { echo "error: warming the compiled kernels' cache failed (its errors are above)" >&2; exit 1; }
-    echo "  the kernels' cache is warm ($((SECONDS - started)) s)" >&2
+    echo "  the kernels are compiled ($((SECONDS - started)) s)" >&2
   fi
   export PATH="$VENV/bin:$PATH"
   if ! command -v ros2 >/dev/null 2>&1; then

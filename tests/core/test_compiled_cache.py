@@ -24,7 +24,7 @@ def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     (package / "runners" / "cli.py").write_text("z = 3\n")
     monkeypatch.setattr(kernel_cache, "PACKAGE", package)
     monkeypatch.setenv(kernel_cache.CACHE_VARIABLE, str(tmp_path / "cache"))
-    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     return package
 
 
@@ -100,8 +100,9 @@ def test_a_numba_cache_dir_of_ones_own_is_used_as_it_is_and_never_pruned(
 
 
 def test_this_process_caches_in_the_folder_of_its_own_sources():
-    """The package's import set numba's cache folder (numba read it when it was imported)."""
-    import numba
+    """numba, once the package starts it (at import, or when a kernel outside the library is called),
+    caches in the folder of these sources."""
+    numba = compiled.numba_compiler()
 
     assert Path(numba.config.CACHE_DIR) == kernel_cache.cache_directory()
     assert compiled.INTERPRETED is bool(numba.config.DISABLE_JIT)

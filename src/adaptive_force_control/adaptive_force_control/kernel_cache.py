@@ -5,7 +5,8 @@ numba, so that the install step can ask cheaply whether the cache of these sourc
 
     python -m adaptive_force_control.kernel_cache --is-warm
 
-exits 0 when ``runners.warm_cache`` has filled the cache of these sources, 1 when not.
+exits 0 when ``runners.warm_cache`` has filled the cache of these sources (and built their kernels'
+ahead-of-time library, ``library_directory()``), 1 when not.
 """
 
 from __future__ import annotations
@@ -71,6 +72,16 @@ def cache_directory(digest: str | None = None) -> Path:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return Path(os.environ["NUMBA_CACHE_DIR"])
     return cache_root() / (digest or sources_digest())
+
+
+#: the folder (under a cache directory) of the kernels' ahead-of-time library, and its manifest's name there
+LIBRARY_FOLDER = "library"
+LIBRARY_MANIFEST = "manifest.json"
+
+
+def library_directory(digest: str | None = None) -> Path:
+    """Where the kernels' ahead-of-time library of these sources is built (see ``runners.kernel_library``)."""
+    return cache_directory(digest) / LIBRARY_FOLDER
 
 
 def prune_stale_caches(unused_for_days: float = 14.0) -> list[Path]:

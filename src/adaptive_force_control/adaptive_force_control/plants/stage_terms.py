@@ -11,14 +11,13 @@ arm's pinocchio terms are C++ calls made from Python; the kernels do the algebra
 
 from __future__ import annotations
 
-import warnings
 import weakref
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
-from adaptive_force_control.compiled import kernel
+from adaptive_force_control import compiled
+from adaptive_force_control.compiled import kernel, objmode
 from adaptive_force_control.models.model_kernels import model_bias_forces, model_inertia, model_kinematics
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.small_linalg import matvec
@@ -32,9 +31,6 @@ RATES = 2
 DYNAMICS = 4
 GRAVITY = 8
 FRICTION = 16
-
-# the object-mode call below holds the GIL for its pinocchio or numpy calls: numba says so at compile time
-warnings.filterwarnings("ignore", "Code running in object mode won't allow parallel execution", numba.NumbaWarning)
 
 _REGISTRY: dict[int, tuple[RobotModel, np.ndarray]] = {}
 
@@ -88,7 +84,12 @@ class StageTerms(NamedTuple):
 
 
 def register(owner: object, model: RobotModel, beta: np.ndarray) -> int:
-    """The handle through which compiled code reaches a robot's Python methods; dropped with ``owner``."""
+    """The handle through which compiled code reaches a robot's Python methods; dropped with ``owner``.
+
+    Compiled code reaches them in object mode, which the ahead-of-time library cannot run (its code
+    has no Python environment): from here on this process's kernels are compiled just in time.
+    """
+    compiled.just_in_time()
     handle = id(owner)
     _REGISTRY[handle] = (model, beta)
     weakref.finalize(owner, _REGISTRY.pop, handle, None)
@@ -140,7 +141,7 @@ def _python_robot(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, what: in
         out[: n + size] = memo[1 + n :]
     else:
         handle = plant.handle
-        with numba.objmode():
+        with objmode():
             _fill(handle, q, qd, what, out)
         memo[0] = 1.0
         memo[1 : 1 + n] = q

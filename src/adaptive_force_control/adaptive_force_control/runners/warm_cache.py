@@ -1,4 +1,5 @@
-"""Fill numba's on-disk cache: every shipped scenario for a few samples, so that no run compiles.
+"""Fill numba's on-disk cache and build the kernels' library: every shipped scenario for a few samples, so that
+no run compiles.
 
     python -m adaptive_force_control.runners.warm_cache [--scenarios-dir DIR] [--samples N]
 
@@ -7,24 +8,32 @@ computed samples through the in-process runner (the controller, the plant, the s
 q_sigma_min), and its controller's ``warm_up()`` runs too (what the controller node does before
 its first state); every kernel signature those runs use is then compiled and written to the
 cache folder (adaptive_force_control.kernel_cache.cache_directory()), or loaded from it when it is
-there already. Then it removes the caches of other states of the sources and marks this one warm
-(``python -m adaptive_force_control.kernel_cache --is-warm`` then exits 0: the install step asks it).
+there already. Then a fresh process runs the scenarios again, its kernels all loaded from that cache
+(so that the kernels it compiled are just those Python called) and builds them into the
+ahead-of-time library (``runners.kernel_library``: one extension module the runs that follow
+import without numba; ``--no-library`` leaves it out). Both run with numba compiling just in time
+(``AFC_KERNELS=jit``; started otherwise, it starts itself again so). Then it removes the caches of
+other states of the sources and marks this one warm (``python -m adaptive_force_control.kernel_cache
+--is-warm`` then exits 0: the install step asks it).
 Prints what it ran, where the cache is and how long each scenario took.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 from adaptive_force_control import kernel_cache
-from adaptive_force_control.compiled import INTERPRETED
+from adaptive_force_control.compiled import AHEAD_OF_TIME, INTERPRETED
 from adaptive_force_control.configuration.controller_builders import build_controller
 from adaptive_force_control.configuration.parameters import ConfigError
 from adaptive_force_control.configuration.robot_builders import build_model, build_surface
 from adaptive_force_control.configuration.scenario import load_scenario, override_scenario
+from adaptive_force_control.runners import kernel_library
 from adaptive_force_control.runners.experiment import run
 
 
@@ -39,19 +48,35 @@ def warm(path: Path, samples: int) -> tuple[str, float]:
     return result.termination, time.perf_counter() - start
 
 
+def again(arguments: list[str]) -> int:
+    """Run the warm-up with ``arguments`` in a fresh process compiling just in time; its exit status."""
+    command = [sys.executable, "-m", "adaptive_force_control.runners.warm_cache", *arguments]
+    return subprocess.run(command, env={**os.environ, "AFC_KERNELS": "jit"}, check=False).returncode
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenarios-dir", type=Path, default=Path("config/scenarios"), help="the scenarios to run")
     parser.add_argument("--samples", type=int, default=5, help="computed samples per scenario (at least 2)")
     parser.add_argument("--indent", type=int, default=0, help="spaces before each printed line")
-    args = parser.parse_args(argv)
+    parser.add_argument("--no-library", action="store_true", help="warm the cache only; build no kernels' library")
+    parser.add_argument("--build-library", action="store_true", help=argparse.SUPPRESS)  # the second pass
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    args = parser.parse_args(arguments)
+    if AHEAD_OF_TIME:  # this process runs the library: the warm-up needs numba's own compilation
+        return again(arguments)
     if args.samples < 2:
         parser.error(f"--samples must be at least 2, got {args.samples}")
     paths = sorted(args.scenarios_dir.glob("*.yaml"))
     if not paths:
         parser.error(f"no scenario files (*.yaml) in {args.scenarios_dir}")
     pad = " " * max(args.indent, 0)
-    if INTERPRETED:
+    if args.build_library:
+        print(
+            f"{pad}the scenarios again, their kernels loaded from the cache as a run does, for the library",
+            file=sys.stderr,
+        )
+    elif INTERPRETED:
         print(f"{pad}NUMBA_DISABLE_JIT=1: nothing is compiled; running the scenarios anyway", file=sys.stderr)
     print(f"{pad}cache folder {kernel_cache.cache_directory()}", file=sys.stderr)
     started = time.perf_counter()
@@ -62,6 +87,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {path}: {error}", file=sys.stderr)
             return 1
         print(f"{pad}{path.name}: {args.samples} samples ({termination}) in {seconds:.1f} s", file=sys.stderr)
+    if args.build_library:
+        return 0 if kernel_library.build(lambda line: print(f"{pad}{line}", file=sys.stderr, flush=True)) else 1
+    if not INTERPRETED and not args.no_library:
+        again([*arguments, "--build-library"])
     for stale in kernel_cache.prune_stale_caches():
         print(f"{pad}removed the stale cache {stale} (other sources)", file=sys.stderr)
     if not INTERPRETED:

@@ -1,0 +1,156 @@
+"""Build the kernels' ahead-of-time library: the kernels Python called in this process, in one extension module.
+
+``runners.warm_cache`` runs every shipped scenario with numba compiling just in time, then calls
+``build``: each kernel numba compiled for a call from Python (``compiled.entry_points()``) is
+compiled again by numba's ahead-of-time compiler (``numba.pycc``, which needs a C compiler), for the
+argument types it was called with but every array's layout left open ('A': any strides, so a view
+is as welcome as a fresh array), into an extension module of its own. The modules and their
+manifest (kernel -> module) go to ``kernel_cache.library_directory()``; ``compiled`` imports them
+in the processes that follow, which then need neither numba nor its cache. The manifest is written
+last, so a build that fails or is interrupted leaves no library that half loads. A kernel called
+with two kinds of arguments (two layouts aside) is left out of the library, and is compiled just in
+time when it is called.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import shutil
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+from adaptive_force_control import compiled, kernel_cache
+
+#: the extension module's name (its file is <name><the interpreter's extension suffix>)
+MODULE = "adaptive_force_control_kernels"
+
+
+def library_type(numba_type):
+    """The type a kernel is exported with for an argument (or result) of ``numba_type``; None if it cannot be."""
+    from numba.core import types
+
+    if isinstance(numba_type, types.Array):
+        return numba_type.copy(layout="A", readonly=False) if numba_type.dtype in (types.float64, types.int64) else None
+    if isinstance(numba_type, types.BaseTuple):
+        members = [library_type(member) for member in numba_type.types]
+        if any(member is None for member in members):
+            return None
+        if isinstance(numba_type, types.BaseNamedTuple):
+            return types.NamedTuple(members, numba_type.instance_class)
+        return types.Tuple(members)
+    if numba_type in (types.boolean, types.int64, types.float64):
+        return numba_type
+    return None
+
+
+def argument_kind(numba_type) -> str | list:
+    """How the manifest names an exported argument type (``compiled`` checks each call's arguments against it)."""
+    from numba.core import types
+
+    if isinstance(numba_type, types.Array):
+        return ["array", numba_type.ndim, str(numba_type.dtype)]
+    if isinstance(numba_type, types.BaseTuple):
+        return ["tuple", [argument_kind(member) for member in numba_type.types]]
+    if isinstance(numba_type, types.Boolean):
+        return "bool"
+    return "int" if isinstance(numba_type, types.Integer) else "float"
+
+
+def exports(entry_points: list[tuple[str, object]]) -> tuple[dict[str, tuple], list[str]]:
+    """Each kernel's exported argument types, and a sentence for each kernel left out (and why)."""
+    exported, left_out = {}, []
+    for key, dispatcher in entry_points:
+        kinds = {tuple(library_type(argument) for argument in signature) for signature in dispatcher.signatures}
+        if len(kinds) != 1:
+            left_out.append(f"{key}: called with {len(kinds)} kinds of arguments")
+        elif None in next(iter(kinds)):
+            left_out.append(f"{key}: an argument type the library cannot take ({dispatcher.signatures[0]})")
+        else:
+            exported[key] = next(iter(kinds))
+    return exported, left_out
+
+
+def _compile(task: tuple[str, str, tuple, object, str]) -> tuple[str, str, float, str]:
+    """Compile one kernel into an extension module of its own: (key, the module's file name, seconds, error)."""
+    from numba.core.errors import NumbaPendingDeprecationWarning
+
+    key, module, arguments, result, folder = task
+    started = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
+            from numba.pycc import CC
+
+            library = CC(module)
+            library.output_dir = folder
+            library.target_cpu = "host"  # built where it runs: in the user's cache folder, for these sources
+            library.export(EXPORTED, result(*arguments))(_DISPATCHERS[key].py_func)
+            warnings.simplefilter("ignore")
+            library.compile()
+        built = next(Path(folder).glob(f"{module}.*"))
+    except Exception as error:  # a missing C compiler, a kernel pycc cannot take: the runs compile it just in time
+        return key, "", time.perf_counter() - started, f"{type(error).__name__}: {error}"
+    return key, built.name, time.perf_counter() - started, ""
+
+
+#: the function each kernel's module exports
+EXPORTED = "kernel"
+#: the dispatchers of the kernels being built (the worker processes are forked: they have them too)
+_DISPATCHERS: dict[str, object] = {}
+
+
+def estimated_cost(key: str) -> int:
+    """How long a kernel takes to compile, as the size of its largest entry in numba's cache (0 if none)."""
+    module, name = key.split(":")
+    folder = kernel_cache.cache_directory(compiled.SOURCES_DIGEST).joinpath(*module.split("."))
+    return max((path.stat().st_size for path in folder.glob(f"{module.rsplit('.', 1)[-1]}.{name}-*.nbc")), default=0)
+
+
+def build(log=print, workers: int | None = None) -> Path | None:
+    """Build the library of the kernels this process called; its folder, or None (and why, logged) when none built.
+
+    One extension module per kernel (LLVM takes far longer over one module of them all), compiled
+    by ``workers`` forked processes (default: one per core).
+    """
+    exported, left_out = exports(compiled.entry_points())
+    _DISPATCHERS.clear()
+    _DISPATCHERS.update(compiled.entry_points())
+    tasks, kinds = [], {}
+    target = kernel_cache.library_directory(compiled.SOURCES_DIGEST)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".library-", dir=target.parent))
+    for index, (key, arguments) in enumerate(sorted(exported.items())):
+        dispatcher = _DISPATCHERS[key]
+        result = library_type(dispatcher.overloads[dispatcher.signatures[0]].signature.return_type)
+        if result is None:
+            left_out.append(f"{key}: its result type ({dispatcher.overloads[dispatcher.signatures[0]].signature})")
+            continue
+        tasks.append((key, f"{MODULE}_{index}", arguments, result, str(staging)))
+        kinds[key] = [argument_kind(argument) for argument in arguments]
+    for sentence in left_out:
+        log(f"left out of the kernels' library (compiled just in time instead): {sentence}")
+    tasks.sort(key=lambda task: -estimated_cost(task[0]))  # the longest first: the workers end together
+    workers = workers or os.cpu_count() or 1
+    log(f"building the kernels' library: {len(tasks)} kernels ahead of time, {workers} at a time (a minute or two) ...")
+    started, kernels = time.perf_counter(), {}
+    with multiprocessing.get_context("fork").Pool(workers) as pool:
+        for done, (key, file, seconds, error) in enumerate(pool.imap_unordered(_compile, tasks), start=1):
+            if error:
+                log(f"  {done}/{len(tasks)} {key} not built ({error}): compiled just in time instead")
+            else:
+                kernels[key] = {"module": file.split(".")[0], "file": file, "arguments": kinds[key]}
+                log(f"  {done}/{len(tasks)} {key} ({seconds:.0f} s)")
+    if not kernels:
+        shutil.rmtree(staging, ignore_errors=True)
+        log("no kernels' library built: the runs compile just in time")
+        return None
+    manifest = {"digest": compiled.SOURCES_DIGEST, "function": EXPORTED, "kernels": kernels}
+    (staging / kernel_cache.LIBRARY_MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    shutil.rmtree(target, ignore_errors=True)
+    os.replace(staging, target)
+    log(f"kernels' library built in {time.perf_counter() - started:.0f} s: {len(kernels)} modules in {target}")
+    return target
