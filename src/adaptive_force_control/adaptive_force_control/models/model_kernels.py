@@ -80,6 +80,18 @@ def _scara_regressor(q: np.ndarray, qd: np.ndarray, a: np.ndarray, w: np.ndarray
 
 
 @kernel
+def _scara_tool_rotation(q: np.ndarray) -> np.ndarray:
+    angle = q[0] + q[1]
+    c, s = math.cos(angle), math.sin(angle)
+    rotation = np.empty((2, 2))
+    rotation[0, 0] = c
+    rotation[0, 1] = -s
+    rotation[1, 0] = s
+    rotation[1, 1] = c
+    return rotation
+
+
+@kernel
 def model_kinematics(
     kind: int, params: np.ndarray, q: np.ndarray, qd: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -87,6 +99,14 @@ def model_kinematics(
     if kind == SCARA:
         return _scara_kinematics(params, q, qd)
     raise ValueError("model_kinematics: unknown model kind")
+
+
+@kernel
+def model_tool_rotation(kind: int, params: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Orientation of the tool (wrist-sensor) frame in the task frame, shape (d, d), d the position dimension."""
+    if kind == SCARA:
+        return _scara_tool_rotation(q)  # the tool's x axis along link 2, at q1 + q2 from the task frame's x
+    raise ValueError("model_tool_rotation: unknown model kind")
 
 
 @kernel

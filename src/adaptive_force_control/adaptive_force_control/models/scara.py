@@ -12,6 +12,7 @@ from adaptive_force_control.models.model_kernels import (
     model_inertia,
     model_kinematics,
     model_regressor,
+    model_tool_rotation,
 )
 from adaptive_force_control.models.robot_model import ELBOW_BRANCHES, RobotModel
 
@@ -110,9 +111,7 @@ class ScaraRobot(RobotModel):
 
     def tool_rotation(self, q: np.ndarray) -> np.ndarray:
         """The tool frame's x axis points along link 2, at angle q1 + q2 from the task frame's x."""
-        angle = q[0] + q[1]
-        c, s = math.cos(angle), math.sin(angle)
-        return np.array([[c, -s], [s, c]])
+        return model_tool_rotation(SCARA, self.kernel_parameters, _floats(q))
 
     def inverse_kinematics(self, x: np.ndarray, branch: str) -> np.ndarray:
         """Closed-form inverse kinematics.

@@ -20,6 +20,25 @@ from typing import Any
 
 import numpy as np
 
+from adaptive_force_control.compiled import kernel
+
+
+@kernel
+def corrupted(values: np.ndarray, shift: np.ndarray, shifted: bool, noise_std: np.ndarray, normals: np.ndarray):
+    """values (+ shift, the bias less the tare offset, if ``shifted``) (+ noise_std * normals, if there are normals)."""
+    out = values.copy()
+    if shifted:
+        for i in range(out.shape[0]):
+            out[i] = out[i] + shift[i]
+    if normals.shape[0] > 0:
+        for i in range(out.shape[0]):
+            out[i] = out[i] + noise_std[i] * normals[i]
+    return out
+
+
+#: no noise draws (the channel is noise-free)
+_NO_NORMALS = np.zeros(0)
+
 
 @dataclass(slots=True)
 class Reading:
@@ -71,11 +90,10 @@ class SensorChannel:
 
     def corrupt(self, values: np.ndarray) -> np.ndarray:
         """The reading of true ``values`` at sampling: + bias - tare offset + noise (unchanged when all off)."""
-        if self._shifted:
-            values = values + self._shift
-        if self._noisy:
-            values = values + self.noise_std * self.noise_rng.standard_normal(values.shape)
-        return values
+        if not (self._shifted or self._noisy):
+            return values
+        normals = self.noise_rng.standard_normal(values.shape) if self._noisy else _NO_NORMALS
+        return corrupted(np.asarray(values, dtype=np.float64), self._shift, self._shifted, self.noise_std, normals)
 
     def sample(self, stamp: Any, values: np.ndarray, payload: Any = None) -> Reading | None:
         """Sample the true ``values`` at ``stamp``; the reading that arrives now (sampled ``delay``

@@ -9,6 +9,9 @@ F of (3) is dual to the end-effector coordinates x = [p; theta]: its first
 ``position_dimension`` entries are the Cartesian force at the tool point and the rest
 (dual to the orientation coordinates) are zero for a point contact at the tool point, so
 a reading holds the force part only (2 entries planar, 3 spatial).
+
+The conversions are compiled: for an analytic model one call does the tool rotation with them;
+a URDF arm's tool rotation comes from its own (pinocchio) method and is passed in.
 """
 
 from __future__ import annotations
@@ -17,26 +20,91 @@ import math
 
 import numpy as np
 
+from adaptive_force_control.compiled import kernel
+from adaptive_force_control.models.model_kernels import model_tool_rotation
 from adaptive_force_control.models.robot_model import RobotModel
 
 
+@kernel
 def mounting_rotation(angle: float, dimension: int) -> np.ndarray:
     """Rotation by ``angle`` about z, as a 2x2 (planar) or 3x3 matrix."""
     c, s = math.cos(angle), math.sin(angle)
     rotation = np.eye(dimension)
-    rotation[:2, :2] = [[c, -s], [s, c]]
+    rotation[0, 0] = c
+    rotation[0, 1] = -s
+    rotation[1, 0] = s
+    rotation[1, 1] = c
     return rotation
 
 
-def sensor_rotation(model: RobotModel, q: np.ndarray, mounting_angle: float) -> np.ndarray:
-    """Orientation of the sensor frame in the task frame."""
-    return model.tool_rotation(q) @ mounting_rotation(mounting_angle, model.position_dimension)
+@kernel
+def sensor_rotation_of(tool_rotation: np.ndarray, mounting_angle: float) -> np.ndarray:
+    """R_sensor = R_tool R_z(mounting_angle): the sensor frame's orientation in the task frame."""
+    d = tool_rotation.shape[0]
+    mounting = mounting_rotation(mounting_angle, d)
+    rotation = np.zeros((d, d))
+    for i in range(d):
+        for j in range(d):
+            total = 0.0
+            for p in range(d):
+                total += tool_rotation[i, p] * mounting[p, j]
+            rotation[i, j] = total
+    return rotation
+
+
+@kernel
+def reading_of(tool_rotation: np.ndarray, mounting_angle: float, contact_force: np.ndarray) -> np.ndarray:
+    """-R_sensor^T F: what the sensor reads for the contact force F (its first d entries, the force part)."""
+    rotation = sensor_rotation_of(tool_rotation, mounting_angle)
+    d = rotation.shape[0]
+    reading = np.zeros(d)
+    for j in range(d):
+        total = 0.0
+        for i in range(d):
+            total += rotation[i, j] * contact_force[i]
+        reading[j] = -total
+    return reading
+
+
+@kernel
+def force_of(tool_rotation: np.ndarray, mounting_angle: float, reading: np.ndarray, dof: int) -> np.ndarray:
+    """F of (3) from a reading, -R_sensor reading, zero in the orientation entries (``dof`` entries in all)."""
+    rotation = sensor_rotation_of(tool_rotation, mounting_angle)
+    d = rotation.shape[0]
+    contact_force = np.zeros(dof)
+    for i in range(d):
+        total = 0.0
+        for j in range(d):
+            total += rotation[i, j] * reading[j]
+        contact_force[i] = -total
+    return contact_force
+
+
+@kernel
+def model_reading(
+    kind: int, params: np.ndarray, q: np.ndarray, mounting_angle: float, contact_force: np.ndarray
+) -> np.ndarray:
+    """reading_of with the tool rotation of an analytic model (models.model_kernels)."""
+    return reading_of(model_tool_rotation(kind, params, q), mounting_angle, contact_force)
+
+
+@kernel
+def model_force(kind: int, params: np.ndarray, q: np.ndarray, mounting_angle: float, reading: np.ndarray) -> np.ndarray:
+    """force_of with the tool rotation of an analytic model (models.model_kernels)."""
+    return force_of(model_tool_rotation(kind, params, q), mounting_angle, reading, q.shape[0])
+
+
+def _floats(values: np.ndarray) -> np.ndarray:
+    """``values`` as a float64 array (one kernel signature whatever the caller passes)."""
+    return np.asarray(values, dtype=np.float64)
 
 
 def sensor_reading(model: RobotModel, q: np.ndarray, contact_force: np.ndarray, mounting_angle: float) -> np.ndarray:
     """The force a wrist sensor reports for the contact force F: -F in the sensor frame."""
-    rotation = sensor_rotation(model, q, mounting_angle)
-    return -(rotation.T @ contact_force[: model.position_dimension])
+    kind = model.kernel_kind
+    if kind is not None:
+        return model_reading(kind, model.kernel_parameters, _floats(q), float(mounting_angle), _floats(contact_force))
+    return reading_of(_floats(model.tool_rotation(q)), float(mounting_angle), _floats(contact_force))
 
 
 def contact_force_in_task_space(model: RobotModel, force: np.ndarray) -> np.ndarray:
@@ -50,4 +118,7 @@ def contact_force_from_sensor(
     model: RobotModel, q: np.ndarray, reading: np.ndarray, mounting_angle: float
 ) -> np.ndarray:
     """Inverse of sensor_reading: F of (3) in the task frame."""
-    return contact_force_in_task_space(model, -(sensor_rotation(model, q, mounting_angle) @ reading))
+    kind = model.kernel_kind
+    if kind is not None:
+        return model_force(kind, model.kernel_parameters, _floats(q), float(mounting_angle), _floats(reading))
+    return force_of(_floats(model.tool_rotation(q)), float(mounting_angle), _floats(reading), model.dof)
