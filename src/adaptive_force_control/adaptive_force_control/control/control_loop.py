@@ -33,7 +33,7 @@ from adaptive_force_control.control.input_validation import (
     wrench_force,
 )
 from adaptive_force_control.control.loop_inputs import JointStateInput, WrenchInput
-from adaptive_force_control.control.loop_outputs import estimate_names, estimate_values, signal_names, signal_values
+from adaptive_force_control.control.loop_outputs import SignalVector, estimate_names, estimate_values, signal_names
 from adaptive_force_control.control.supervised_control import SupervisedController, SupervisedStep
 from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, contact_force_in_task_space
 from adaptive_force_control.surfaces.surface import ConstraintSurface
@@ -127,6 +127,8 @@ class ControlLoop:
         self.rejected: dict[str, dict[str, int]] = {}  # topic -> kind -> count
         self.received_ns: dict[str, int] = {}  # input -> clock time of its newest accepted message
         self.last_state: tuple[int, np.ndarray] | None = None  # stamp and q of the newest accepted state
+        self._signal_vector: SignalVector | None = None  # made at the first sample, from its output's layout
+        self._watched = self._watched_inputs(settings)
 
     # ------------------------------------------------------------------ inputs
     def latest_known_ns(self, now_ns: int) -> int:
@@ -194,15 +196,20 @@ class ControlLoop:
         return contact_force_from_sensor(self.model, q, reading, self.settings.sensor_mounting_angle)
 
     # ------------------------------------------------------------------ watchdogs
+    def _watched_inputs(self, settings: LoopSettings) -> tuple[tuple[str, str, float], ...]:
+        """The inputs a watchdog is on for (age limit > 0): name, parameter and age limit."""
+        ages = settings.watchdog_ages
+        return tuple((name, key, ages[key]) for name, key in WATCHED_INPUTS if ages[key] > 0.0)
+
     def stale_inputs(self, now_ns: int) -> list[tuple[str, str]]:
         """(kind, sentence) for each watched input older than its age limit (once it has been received),
         and for a reference that no longer reaches the newest state."""
         stale = []
-        for name, key in WATCHED_INPUTS:
-            limit = self.settings.watchdog_ages[key]
-            if limit <= 0.0 or name not in self.received_ns:
+        received = self.received_ns
+        for name, key, limit in self._watched:
+            if name not in received:
                 continue
-            age = (now_ns - self.received_ns[name]) * 1e-9
+            age = (now_ns - received[name]) * 1e-9
             if age > limit:
                 topic = getattr(self.topics, name)
                 stale.append((f"stale_{name}", f"no valid {topic} for {age:.3f} s (watchdog {key} = {limit:g} s)"))
@@ -254,16 +261,15 @@ class ControlLoop:
         return LoopAnswer(step.command.torque, now_ns, sample.stamp_ns, step, measurement, received)
 
     def signals(self, answer: LoopAnswer, diagnostics: bool = True) -> list[float]:
-        """The ~/signals vector of a computed sample that produced an output (loop_outputs.signal_values)."""
+        """The ~/signals vector of a computed sample that produced an output (loop_outputs.SignalVector)."""
         step = answer.step
-        return signal_values(
-            step.output.signals,
-            step.reference,
-            answer.measurement.contact_force,
-            step.command.torque,
-            step.command.controlling,
-            diagnostics,
-        )
+        signals = step.output.signals
+        vector = self._signal_vector
+        if vector is None or vector.output_slices is not signals.slices:
+            vector = self._signal_vector = SignalVector(signals.slices, len(self.constraints), len(self.motions))
+        command = step.command
+        contact_force = answer.measurement.contact_force
+        return vector.values(signals, step.reference, contact_force, command.torque, command.controlling, diagnostics)
 
     def estimates(self, answer: LoopAnswer) -> list[float]:
         """beta_hat then mu_hat of a computed sample that produced an output."""
@@ -273,5 +279,6 @@ class ControlLoop:
     def apply_settings(self, settings: LoopSettings) -> None:
         """New settings between samples (the names, frames and sample time are those the loop was built with)."""
         self.settings = settings
+        self._watched = self._watched_inputs(settings)
         self.pairing.skew_ns = round(settings.wrench_skew * NS)
         self.pairing.max_interval = settings.max_sample_interval

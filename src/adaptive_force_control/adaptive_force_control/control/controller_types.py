@@ -7,7 +7,8 @@ from enum import StrEnum
 
 import numpy as np
 
-from adaptive_force_control import small_linalg
+from adaptive_force_control.compiled import kernel
+from adaptive_force_control.small_linalg import inverse, matmul, matmul_transposed, smallest_singular_value
 
 
 class FrictionCompensation(StrEnum):
@@ -60,6 +61,10 @@ OUTPUT_NAMES = (
 )
 
 
+#: where J_q^-1 (row major) sits among OUTPUT_NAMES
+_JOINT_TASK_JACOBIAN_INV = OUTPUT_NAMES.index("joint_task_jacobian_inv")
+
+
 def _entry(name: str, meaning: str) -> property:
     """A signal: its slice of the sample's output array (a view, taken on access)."""
     index = OUTPUT_NAMES.index(name)
@@ -101,13 +106,10 @@ class ControllerSignals:
     def q_sigma_min(self) -> float:
         """Smallest singular value of Q (27), evaluated with the estimates (computed on each access)."""
         model, q, force_gain, force_feedback_gain = self.inertia_diagnostic
-        n = len(q)
-        jq_inv = self.values[self.slices[OUTPUT_NAMES.index("joint_task_jacobian_inv")]].reshape(n, n)
-        inertia_estimate = jq_inv.T @ model.inertia(q, self.parameter_estimate) @ jq_inv
-        zero_friction_error = np.zeros((n, len(force_gain)))
-        return small_linalg.smallest_singular_value(
-            q_matrix(inertia_estimate, inertia_estimate, zero_friction_error, force_gain, force_feedback_gain)
-        )
+        inertia = np.asarray(model.inertia(q, self.parameter_estimate), dtype=np.float64)
+        at = self.slices[_JOINT_TASK_JACOBIAN_INV].start
+        gains = np.asarray(force_gain, dtype=np.float64), np.asarray(force_feedback_gain, dtype=np.float64)
+        return estimated_q_sigma_min(inertia, self.values, at, *gains)
 
 
 @dataclass(slots=True)
@@ -125,6 +127,7 @@ class Measurement:
     contact_force: np.ndarray  # F: Cartesian force exerted by the robot on the surface
 
 
+@kernel
 def q_matrix(
     inertia_true: np.ndarray,
     inertia_estimate: np.ndarray,
@@ -137,11 +140,29 @@ def q_matrix(
     Q = I + G_f - B~_1 + M_12 M_22^-1 B~_2 - M_12 M_22^-1 M^_21 K_f, from the Schur
     complement of A in (26)-(27) (derived here; the OCR'd paper lost some signs).
     """
-    m = len(force_gain)
-    coupling = inertia_true[:m, m:] @ small_linalg.inverse(inertia_true[m:, m:])
-    return (
-        np.diag(1.0 + force_feedback_gain)
-        - friction_error[:m]
-        + coupling @ friction_error[m:]
-        - coupling @ inertia_estimate[m:, :m] * force_gain
+    m = force_gain.shape[0]
+    coupling = matmul(inertia_true[:m, m:], inverse(np.ascontiguousarray(inertia_true[m:, m:])))
+    friction_coupling = matmul(coupling, friction_error[m:])
+    inertia_coupling = matmul(coupling, inertia_estimate[m:, :m])
+    q = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            identity = 1.0 + force_feedback_gain[i] if i == j else 0.0
+            friction = (identity - friction_error[i, j]) + friction_coupling[i, j]
+            q[i, j] = friction - inertia_coupling[i, j] * force_gain[j]
+    return q
+
+
+@kernel
+def estimated_q_sigma_min(
+    inertia: np.ndarray, values: np.ndarray, at: int, force_gain: np.ndarray, force_feedback_gain: np.ndarray
+) -> float:
+    """sigma_min of Q (27) with M(r) = J_q^-T M(q) J_q^-1 estimated and no friction error (B~ = 0);
+    J_q^-1 is read row major from ``values`` at ``at`` (the step's output array)."""
+    n = inertia.shape[0]
+    jq_inv = np.ascontiguousarray(values[at : at + n * n]).reshape((n, n))
+    task_inertia = matmul(matmul_transposed(jq_inv, inertia), jq_inv)
+    no_friction_error = np.zeros((n, force_gain.shape[0]))
+    return smallest_singular_value(
+        q_matrix(task_inertia, task_inertia, no_friction_error, force_gain, force_feedback_gain)
     )

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from adaptive_force_control.control.controller import ControllerSignals
+from adaptive_force_control.control.controller_types import OUTPUT_NAMES
 from adaptive_force_control.trajectories.trajectory import Reference
 
 #: entries of F of (3): the Cartesian force (x, y planar; x, y, z spatial), then the parts dual to the
@@ -87,35 +88,62 @@ def estimate_names(parameter_count: int, constraints: Sequence[str]) -> list[str
     return [*(f"beta_{i + 1}" for i in range(parameter_count)), *(f"mu.{c}" for c in constraints)]
 
 
-def signal_values(
-    signals: ControllerSignals,
-    reference: Reference,
-    contact_force: np.ndarray,
-    torque: np.ndarray,
-    controlling: bool,
-    diagnostics: bool = True,
-) -> list[float]:
-    """The ~/signals vector in the order of signal_names (torque: what was commanded); without
-    ``diagnostics`` q_sigma_min is not evaluated (NaN)."""
-    parts = {
-        "normal_force": signals.normal_force,
-        "normal_force_reference": reference.normal_force,
-        "force_error": signals.force_error,
-        "force_error_integral": signals.force_error_integral,
-        "motion": signals.motion,
-        "motion_velocity": signals.motion_velocity,
-        "motion_reference": reference.motion,
-        "motion_velocity_reference": reference.motion_velocity,
-        "motion_error": signals.motion_error,
-        "motion_error_rate": signals.motion_error_rate,
-        "sliding_vector": signals.sliding_vector,
-        "task_torque": signals.task_torque,
-        "slip": signals.slip,
-        "contact_force": contact_force,
-        "torque": torque,
-    }
-    vector = np.concatenate([parts[series] for series, _ in SIGNAL_SERIES]).tolist()
-    return [*vector, signals.q_sigma_min if diagnostics else float("nan"), float(controlling)]
+#: the parts of ~/signals that are not the controller's output array, in the order SignalVector appends them
+#: to it, each with its size: "m" constraints, "p" motion coordinates, "n" task coordinates or joints, "1" a scalar
+APPENDED_PARTS = (
+    ("normal_force_reference", "m"),
+    ("motion_reference", "p"),
+    ("motion_velocity_reference", "p"),
+    ("contact_force", "n"),
+    ("torque", "n"),
+    ("q_sigma_min", "1"),
+    ("controlling", "1"),
+)
+
+
+class SignalVector:
+    """The ~/signals vector of a computed sample in the order of signal_names, in one gather: the
+    controller's output array (its entries' places: ``output_slices``, in OUTPUT_NAMES order) with the
+    APPENDED_PARTS after it, indexed by positions worked out once."""
+
+    def __init__(self, output_slices: tuple[slice, ...], constraints: int, motions: int):
+        self.output_slices = output_slices
+        sizes = {"m": constraints, "p": motions, "n": constraints + motions, "1": 1}
+        places, at = {}, output_slices[-1].stop
+        for name, size in APPENDED_PARTS:
+            places[name] = slice(at, at + sizes[size])
+            at += sizes[size]
+        self.size = at
+        for series, _ in SIGNAL_SERIES:
+            if series not in places:  # the law's own entries (its torque is not: ~/signals has the commanded one)
+                places[series] = output_slices[OUTPUT_NAMES.index(series)]
+        order = [*(series for series, _ in SIGNAL_SERIES), *SIGNAL_SCALARS]
+        self.index = np.concatenate([np.arange(places[name].start, places[name].stop) for name in order])
+
+    def values(
+        self,
+        signals: ControllerSignals,
+        reference: Reference,
+        contact_force: np.ndarray,
+        torque: np.ndarray,
+        controlling: bool,
+        diagnostics: bool = True,
+    ) -> list[float]:
+        """The vector (torque: what was commanded); without ``diagnostics`` q_sigma_min is not evaluated (NaN)."""
+        scalars = (signals.q_sigma_min if diagnostics else np.nan, 1.0 if controlling else 0.0)
+        parts = (
+            signals.values,
+            reference.normal_force,
+            reference.motion,
+            reference.motion_velocity,
+            contact_force,
+            torque,
+            scalars,
+        )
+        gathered = np.concatenate(parts, dtype=np.float64)
+        if gathered.shape[0] != self.size:
+            raise ValueError(f"the ~/signals parts have {gathered.shape[0]} entries, expected {self.size}")
+        return gathered[self.index].tolist()
 
 
 def estimate_values(signals: ControllerSignals) -> list[float]:
