@@ -10,11 +10,13 @@ delivers them and as a bag reader decodes them alike.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from adaptive_force_control.compiled import kernel
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory
 
 #: the kinds a rejection is counted under
@@ -45,6 +47,9 @@ def joint_state_values(
     names: Sequence[str], positions: Sequence[float], velocities: Sequence[float], joints: Sequence[str]
 ) -> tuple[np.ndarray, np.ndarray]:
     """q and dq/dt in the order of ``joints``, matched by name (never by order)."""
+    in_order = len(names) > 0 and tuple(names) == tuple(joints) and len(set(joints)) == len(joints)
+    if in_order and len(positions) == len(names) and len(velocities) == len(names):  # a driver's usual message
+        return np.array(positions, dtype=float), np.array(velocities, dtype=float)
     if len(names) == 0:
         raise RejectedInputError("names", "joint state has no joint names")
     if len(set(names)) != len(names):
@@ -66,13 +71,14 @@ def joint_state_values(
 
 def check_joint_values(q: np.ndarray, qd: np.ndarray, limits: InputLimits) -> None:
     """Finite, and within the joint position and speed a robot can have."""
-    if not (np.isfinite(q).all() and np.isfinite(qd).all()):
+    fault = joint_values_fault(q, qd, float(limits.max_joint_position), float(limits.max_joint_speed))
+    if fault == NOT_FINITE:
         raise RejectedInputError("non_finite", f"joint state is not finite (q = {q.tolist()}, dq/dt = {qd.tolist()})")
-    if np.max(np.abs(q)) > limits.max_joint_position:
+    if fault == POSITION_BEYOND:
         raise RejectedInputError(
             "out_of_range", f"|q| = {np.max(np.abs(q)):.6g} rad is beyond {limits.max_joint_position:g} rad"
         )
-    if np.max(np.abs(qd)) > limits.max_joint_speed:
+    if fault == SPEED_BEYOND:
         raise RejectedInputError(
             "out_of_range", f"|dq/dt| = {np.max(np.abs(qd)):.6g} rad/s is beyond {limits.max_joint_speed:g} rad/s"
         )
@@ -85,7 +91,7 @@ def check_continuity(
     their stamps (at least ``min_interval``, the sample time), either way: a joint cannot jump."""
     elapsed = max(abs(stamp_ns - previous_ns) / NS, min_interval)
     allowed = limits.max_joint_speed * elapsed
-    moved = float(np.max(np.abs(q - previous_q)))
+    moved = largest_difference(q, previous_q)
     if moved > allowed:
         raise RejectedInputError(
             "jump",
@@ -105,15 +111,62 @@ def wrench_force(
             "size", f"wrench has {len(force)} force and {len(torque)} torque components (needs 3 and 3)"
         )
     values = np.array([*force, *torque], dtype=float)
-    if not np.isfinite(values).all():
+    magnitude = force_magnitude(values, float(limits.max_force))
+    if math.isnan(magnitude):
         raise RejectedInputError("non_finite", f"wrench is not finite ({values.tolist()})")
-    largest = float(np.max(np.abs(values[:3])))  # (a norm of 1e300 would overflow)
-    magnitude = largest if largest > limits.max_force else float(np.linalg.norm(values[:3]))
     if magnitude > limits.max_force:
         raise RejectedInputError(
             "out_of_range", f"|F| = {magnitude:.6g} N is beyond the sensor's {limits.max_force:g} N"
         )
     return values[:3]
+
+
+#: what joint_values_fault finds
+JOINT_VALUES_OK, NOT_FINITE, POSITION_BEYOND, SPEED_BEYOND = 0, 1, 2, 3
+
+
+@kernel
+def joint_values_fault(q: np.ndarray, qd: np.ndarray, max_position: float, max_speed: float) -> int:
+    """NOT_FINITE, POSITION_BEYOND (some |q| > max_position), SPEED_BEYOND (some |dq/dt| > max_speed), in
+    that order of precedence, or JOINT_VALUES_OK."""
+    for i in range(q.shape[0]):
+        if not math.isfinite(q[i]):
+            return NOT_FINITE
+    for i in range(qd.shape[0]):
+        if not math.isfinite(qd[i]):
+            return NOT_FINITE
+    for i in range(q.shape[0]):
+        if abs(q[i]) > max_position:
+            return POSITION_BEYOND
+    for i in range(qd.shape[0]):
+        if abs(qd[i]) > max_speed:
+            return SPEED_BEYOND
+    return JOINT_VALUES_OK
+
+
+@kernel
+def largest_difference(a: np.ndarray, b: np.ndarray) -> float:
+    """max |a - b| over the entries (NaN if one is NaN)."""
+    largest = 0.0
+    for i in range(a.shape[0]):
+        difference = abs(a[i] - b[i])
+        if math.isnan(difference):
+            return difference
+        largest = max(largest, difference)
+    return largest
+
+
+@kernel
+def force_magnitude(wrench: np.ndarray, max_force: float) -> float:
+    """|F| of a wrench [F; moment]: NaN if any of its six entries is not finite; the largest |F_i| when that
+    is already beyond ``max_force`` (a norm of 1e300 would overflow), else the norm of F."""
+    for i in range(wrench.shape[0]):
+        if not math.isfinite(wrench[i]):
+            return np.nan
+    largest = max(abs(wrench[0]), abs(wrench[1]), abs(wrench[2]))
+    if largest > max_force:
+        return largest
+    return math.sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1] + wrench[2] * wrench[2])
 
 
 def check_stamp(stamp_ns: int, now_ns: int, limits: InputLimits, what: str) -> None:
@@ -136,7 +189,11 @@ def latest_known_ns(clock_ns: int, *accepted_ns: int | None) -> int:
     """The node's clock, or the newest stamp it has accepted if that is later: under /clock the
     node's clock is only as fresh as the last clock message it has handled, and after a stall the
     inputs queued behind it carry later stamps that are no less true."""
-    return max([clock_ns, *(stamp for stamp in accepted_ns if stamp is not None)])
+    latest = clock_ns
+    for stamp in accepted_ns:
+        if stamp is not None and stamp > latest:
+            latest = stamp
+    return latest
 
 
 def check_reference(
