@@ -22,19 +22,21 @@ def harmonics_at(
     t: float,
     order: int,
     offsets: np.ndarray,
-    counts: tuple,
+    counts: np.ndarray,
     amplitudes: np.ndarray,
     frequencies: np.ndarray,
     phases: np.ndarray,
 ) -> np.ndarray:
     """Value and the first ``order`` time derivatives at t of several sums of harmonics, shape
     (order + 1, coordinates): coordinate j is offsets[j] plus the next counts[j] harmonics of the
-    amplitudes, frequencies and phases (all coordinates' harmonics one after the other)."""
+    amplitudes, frequencies and phases (all coordinates' harmonics one after the other). The counts are
+    whole numbers in a float64 array: one argument type for every trajectory."""
     out = np.zeros((order + 1, offsets.shape[0]))
     at = 0
     for j in range(offsets.shape[0]):
         out[0, j] = offsets[j]
-        for i in range(at, at + counts[j]):
+        count = int(counts[j])
+        for i in range(at, at + count):
             angle = frequencies[i] * t + phases[i]
             c, s = math.cos(angle), math.sin(angle)
             # d^k/dt^k cos(wt + phi) cycles through cos, -sin, -cos, sin with a factor w^k.
@@ -44,7 +46,7 @@ def harmonics_at(
                 cycle = c if phase == 0 else (-s if phase == 1 else (-c if phase == 2 else s))
                 out[k, j] += scale * cycle
                 scale *= frequencies[i]
-        at += counts[j]
+        at += count
     return out
 
 
@@ -52,7 +54,7 @@ def _packed(harmonics: tuple[Harmonics, ...]) -> tuple:
     """harmonics_at's arguments after ``order`` for these sums, one coordinate each."""
     return (
         np.array([h.offset for h in harmonics], dtype=np.float64),
-        tuple(len(h.amplitudes) for h in harmonics),
+        np.array([len(h.amplitudes) for h in harmonics], dtype=np.float64),
         np.array([a for h in harmonics for a in h.amplitudes], dtype=np.float64),
         np.array([w for h in harmonics for w in h.frequencies], dtype=np.float64),
         np.array([phi for h in harmonics for phi in h.phases], dtype=np.float64),
