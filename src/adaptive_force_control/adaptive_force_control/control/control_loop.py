@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from adaptive_force_control.control import input_validation, safety
 from adaptive_force_control.control.controller import ControlOutput, Measurement
 from adaptive_force_control.control.input_pairing import InputPairing
 from adaptive_force_control.control.input_validation import (
@@ -35,6 +36,7 @@ from adaptive_force_control.control.input_validation import (
 from adaptive_force_control.control.loop_inputs import JointStateInput, WrenchInput
 from adaptive_force_control.control.loop_outputs import SignalVector, estimate_names, estimate_values, signal_names
 from adaptive_force_control.control.supervised_control import SupervisedController, SupervisedStep
+from adaptive_force_control.sensing import sensor_frames
 from adaptive_force_control.sensing.sensor_frames import contact_force_from_sensor, contact_force_in_task_space
 from adaptive_force_control.surfaces.surface import ConstraintSurface
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
@@ -129,6 +131,10 @@ class ControlLoop:
         self.last_state: tuple[int, np.ndarray] | None = None  # stamp and q of the newest accepted state
         self._signal_vector: SignalVector | None = None  # made at the first sample, from its output's layout
         self._watched = self._watched_inputs(settings)
+        # the loop's kernels loaded (or compiled) now, before the first input (the law's: controller.warm_up)
+        input_validation.warm_up()
+        safety.warm_up()
+        sensor_frames.warm_up(self.model, settings.sensor_mounting_angle)
 
     # ------------------------------------------------------------------ inputs
     def latest_known_ns(self, now_ns: int) -> int:

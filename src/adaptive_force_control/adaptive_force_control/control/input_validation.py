@@ -169,6 +169,14 @@ def force_magnitude(wrench: np.ndarray, max_force: float) -> float:
     return math.sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1] + wrench[2] * wrench[2])
 
 
+def warm_up() -> None:
+    """Load (or compile) the checks' kernels now, before a loop needs them: each once on valid values."""
+    zeros = np.zeros(2)
+    joint_values_fault(zeros, zeros, 1.0, 1.0)
+    largest_difference(zeros, zeros)
+    force_magnitude(np.zeros(6), 1.0)
+
+
 def check_stamp(stamp_ns: int, now_ns: int, limits: InputLimits, what: str) -> None:
     """A stamp near ``now_ns``, the latest time the node knows (see ``latest_known_ns``): not far ahead of
     it (a stamp from the future would block every later sample) and not far behind it."""

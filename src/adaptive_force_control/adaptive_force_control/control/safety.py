@@ -150,6 +150,13 @@ def contact_checks(
     return pressing, released, too_hard, off_surface
 
 
+def warm_up() -> None:
+    """Load (or compile) the supervisor's kernels now, before a loop needs them: each once on zeros."""
+    zeros = np.zeros(2)
+    limited_torque(zeros, zeros, True, zeros, 0.0, zeros, False)
+    contact_checks(zeros, zeros, 0.0, 0.0, 0.0)
+
+
 class SafetySupervisor:
     """Limits and safe state over a sequence of samples (see the module's rule)."""
 

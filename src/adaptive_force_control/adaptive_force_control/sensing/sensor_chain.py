@@ -82,6 +82,8 @@ class SensorChannel:
         self._noisy = bool(np.any(self.noise_std > 0.0))
         self._line: deque[_Sampled] = deque()
         self.dropped = 0  # messages lost so far
+        zeros = np.zeros_like(self.bias)
+        corrupted(zeros, zeros, True, zeros, zeros)  # its kernel loaded (or compiled) now, not at the first sample
 
     @property
     def enabled(self) -> bool:

@@ -107,6 +107,13 @@ def sensor_reading(model: RobotModel, q: np.ndarray, contact_force: np.ndarray, 
     return reading_of(_floats(model.tool_rotation(q)), float(mounting_angle), _floats(contact_force))
 
 
+def warm_up(model: RobotModel, mounting_angle: float) -> None:
+    """Load (or compile) the conversions' kernels for ``model`` now, before a loop needs them: each once on zeros."""
+    zeros = np.zeros(model.dof)
+    sensor_reading(model, zeros, zeros, mounting_angle)
+    contact_force_from_sensor(model, zeros, zeros[: model.position_dimension], mounting_angle)
+
+
 def contact_force_in_task_space(model: RobotModel, force: np.ndarray) -> np.ndarray:
     """F of (3) from its Cartesian force part (zero in the orientation entries)."""
     contact_force = np.zeros(model.dof)

@@ -16,6 +16,7 @@ import numpy as np
 
 from adaptive_force_control.models.robot_model import RobotModel
 from adaptive_force_control.plants.plant_interface import PlantMeasurement
+from adaptive_force_control.sensing import sensor_frames
 from adaptive_force_control.sensing.sensor_chain import SensorChain
 from adaptive_force_control.sensing.sensor_frames import sensor_reading
 from adaptive_force_control.surfaces.surface import ConstraintSurface
@@ -64,6 +65,7 @@ class SimulatedSensors:
         self.model = model
         self.chain = chain
         self.mounting_angle = mounting_angle
+        sensor_frames.warm_up(model, mounting_angle)  # the reading's kernel loaded now, not at the first sample
 
     def reading_of(self, measured: PlantMeasurement) -> np.ndarray:
         """The true (noise-free) force reading of a plant measurement, in the sensor frame."""

@@ -31,6 +31,7 @@ class ReferencePublisher:
         self.newest_ns: int | None = None  # the newest joint state's stamp
         self.published_until: int | None = None  # the last knot handed out
         self.last_chunk: SampledTrajectory | None = None  # its knots are reused by the next horizon
+        trajectory.at(0.0)  # its kernel loaded (or compiled) now, not at the first horizon
 
     def observe(self, stamp_ns: int) -> bool:
         """A joint state's stamp; True if it was the first (the motion's start is then set)."""
