@@ -8,7 +8,6 @@ its URDF value and enters as one known parameter "known_rest" (the paper's beta_
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Sequence
 
@@ -16,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from adaptive_force_control.models.payload import Payload
+from adaptive_force_control.models.urdf_kernels import combined_regressor, regressor_arguments
 
 PARAMETER_SUFFIXES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 ALL_PARAMETERS = "*"
@@ -49,10 +49,13 @@ class JointSpaceDynamics:
         #: a copy whose gravity is set to 4 s g for each regressor evaluation (see physical_regressor)
         self.scaled_model = pin.Model(self.model)
         self.scaled_data = self.scaled_model.createData()
+        #: the scaled model's gravity (a reference into it: setting its linear part sets the model's gravity)
+        self._scaled_gravity = self.scaled_model.gravity
         self._gravity = np.array(self.model.gravity.linear)
-        self._zero3 = np.zeros(3)
         self.dof = self.model.nv
         self._zero = np.zeros(self.dof)
+        self._no_mapping = np.zeros((0, 0))
+        self._zero_rows = np.zeros((self.dof, 10 * (self.model.njoints - 1)))
         self.physical_names, self._blocks, self._singles = self._physical_names()
         self.physical_parameters = np.concatenate(
             [self.model.inertias[joint].toDynamicParameters() for joint in range(1, self.model.njoints)]
@@ -67,10 +70,13 @@ class JointSpaceDynamics:
             names = [*names, KNOWN_REST]
             nominal = np.append(nominal, 1.0)
         self._pi_of_beta: np.ndarray | None = None if np.array_equal(mapping, np.eye(len(rest))) else mapping
+        #: P of Y_beta = Y_pi P as urdf_kernels.combined_regressor takes it (empty: P = I)
+        self.parameter_map = np.zeros((0, 0)) if self._pi_of_beta is None else np.ascontiguousarray(mapping)
         self.parameter_names = tuple(names)
         self.parameter_count = len(names)
         self.nominal_parameters = nominal
         self.nominal_parameters.flags.writeable = False
+        self._nominal_bytes = self.nominal_parameters.tobytes()
         self.estimated_by_default = np.array([name != KNOWN_REST for name in names])
         #: (model, data, physical parameters it holds) for M(q) at parameters other than the nominal ones
         self._estimate: tuple[pin.Model, pin.Data, np.ndarray] | None = None
@@ -177,33 +183,55 @@ class JointSpaceDynamics:
         pinocchio's C satisfies C(q, v) w = C(q, w) v, so with h(v) = C(q, v) v and s = |qd| / |w|
         (both arguments of the same size) C(q, qd) w = [h(qd + s w) - h(qd - s w)] / (4 s); and
         pinocchio's regressor Y(q, v, a) (Y pi = M a + h(v) + g) is linear in a and in the gravity
-        vector, so [Y(q, qd + s w, 4 s a; gravity 4 s g) - Y(q, qd - s w, 0; no gravity)] / (4 s) is Y_pi.
+        vector, so [Y(q, qd + s w, 4 s a; gravity 4 s g) - Y(q, qd - s w, 0; no gravity)] / (4 s) is Y_pi
+        (urdf_kernels.regressor_arguments, regressor_terms, urdf_kernels.combined_regressor).
         """
-        speed_squared, size_squared = qd @ qd, velocity @ velocity
-        if not (speed_squared > 0.0 and size_squared > 0.0):
+        polarized, four_s, plus, scaled, minus = regressor_arguments(
+            _floats(qd), _floats(acceleration), _floats(velocity)
+        )
+        y_plus, y_minus = self.regressor_terms(q, polarized, four_s, plus, scaled, minus, gravity)
+        return combined_regressor(y_plus, y_minus, four_s, self._no_mapping)
+
+    def regressor_terms(
+        self,
+        q: np.ndarray,
+        polarized: bool,
+        four_s: float,
+        plus: np.ndarray,
+        scaled_acceleration: np.ndarray,
+        minus: np.ndarray,
+        gravity: bool,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """pinocchio's two regressors of physical_regressor for urdf_kernels.regressor_arguments' output:
+        Y(q, qd + s w, 4 s a; gravity 4 s g) and Y(q, qd - s w, 0; no gravity), or (Y(q, 0, a), 0) when
+        not ``polarized`` (qd or w zero)."""
+        if not polarized:
             model, data = (self.model, self.data) if gravity else (self.free_model, self.free_data)
-            return pin.computeJointTorqueRegressor(model, data, q, self._zero, acceleration)
-        s = math.sqrt(speed_squared / size_squared)
-        scaled, four_s = s * velocity, 4.0 * s
+            return pin.computeJointTorqueRegressor(model, data, q, self._zero, scaled_acceleration), self._zero_rows
         if gravity:
-            self.scaled_model.gravity = pin.Motion(four_s * self._gravity, self._zero3)
+            self._scaled_gravity.linear = four_s * self._gravity
             model, data = self.scaled_model, self.scaled_data
         else:
             model, data = self.free_model, self.free_data
-        y = pin.computeJointTorqueRegressor(model, data, q, qd + scaled, four_s * acceleration)
-        y -= pin.computeJointTorqueRegressor(self.free_model, self.free_data, q, qd - scaled, self._zero)
-        y *= 1.0 / four_s
-        return y
+        y_plus = pin.computeJointTorqueRegressor(model, data, q, plus, scaled_acceleration)
+        return y_plus, pin.computeJointTorqueRegressor(self.free_model, self.free_data, q, minus, self._zero)
 
     def regressor(
         self, q: np.ndarray, qd: np.ndarray, acceleration: np.ndarray, velocity: np.ndarray, gravity: bool = True
     ) -> np.ndarray:
         """Y_beta = Y_pi P (P = pinv(T), and the known_rest column), Y_beta beta = M a + C w + g of (1)."""
-        physical = self.physical_regressor(q, qd, acceleration, velocity, gravity)
-        return physical if self._pi_of_beta is None else physical @ self._pi_of_beta
+        polarized, four_s, plus, scaled, minus = regressor_arguments(
+            _floats(qd), _floats(acceleration), _floats(velocity)
+        )
+        y_plus, y_minus = self.regressor_terms(q, polarized, four_s, plus, scaled, minus, gravity)
+        return combined_regressor(y_plus, y_minus, four_s, self.parameter_map)
 
     def _is_nominal(self, beta: np.ndarray) -> bool:
-        return beta is self.nominal_parameters or np.array_equal(beta, self.nominal_parameters)
+        """beta == the nominal parameters (equal bytes first: the cheap test the plant's true beta passes)."""
+        nominal = self.nominal_parameters
+        if beta is nominal or (isinstance(beta, np.ndarray) and beta.tobytes() == self._nominal_bytes):
+            return True
+        return np.array_equal(beta, nominal)
 
     def _model_with(self, beta: np.ndarray) -> tuple[pin.Model, pin.Data] | None:
         """A copy of the model whose inertias are pi(beta), or None if some body's mass is too small for that.
@@ -274,3 +302,8 @@ class JointSpaceDynamics:
     def gravity_basis(self, q: np.ndarray) -> np.ndarray:
         """g_i(q), shape (k, n)."""
         return self.regressor(q, self._zero, self._zero, self._zero).T
+
+
+def _floats(values: np.ndarray) -> np.ndarray:
+    """A C-contiguous float64 array (what the kernels take)."""
+    return np.ascontiguousarray(values, dtype=np.float64)

@@ -14,6 +14,7 @@ import pinocchio as pin
 from adaptive_force_control.models.payload import Payload
 from adaptive_force_control.models.robot_model import ELBOW_BRANCHES, RobotModel
 from adaptive_force_control.models.urdf_dynamics import JointSpaceDynamics
+from adaptive_force_control.models.urdf_kernels import FRAME_ROWS, tool_terms
 
 #: joints each task-coordinate choice needs
 COORDINATE_JOINTS = {"planar": 2, "pose": 6}
@@ -80,7 +81,8 @@ class UrdfRobot(RobotModel):
         ):
             raise ValueError("orientation_reference must be a 3x3 rotation matrix")
         self.orientation_reference = reference
-        self._reference_transposed = np.ascontiguousarray(reference.T)
+        #: R_ref^T, C-contiguous
+        self.reference_transposed = np.ascontiguousarray(reference.T)
         self.ik_seed = np.zeros(self.dof) if ik_seed is None else np.array(ik_seed, dtype=float)
         if self.ik_seed.shape != (self.dof,):
             raise ValueError(f"ik_seed needs {self.dof} entries, got {self.ik_seed.shape}")
@@ -89,51 +91,60 @@ class UrdfRobot(RobotModel):
         self._pose_value: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
         self._rate_key: bytes | None = None
         self._rate_value = np.zeros(0)
+        self._zero_velocity = np.zeros(self.dof)
+        self._zero_frame_jacobian = np.zeros((FRAME_ROWS, self.dof))
 
     # ------------------------------------------------------------------ kinematics
     def _tool_placement(self, q: np.ndarray) -> pin.SE3:
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.tool_frame)
 
+    def frame_terms(
+        self, q: np.ndarray, qd: np.ndarray, rates: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The tool frame's p, R_tool and LOCAL_WORLD_ALIGNED Jacobian (and its time variation along qd when
+        ``rates``, else zeros), from one pinocchio pass: what urdf_kernels.tool_terms takes."""
+        frame = pin.LOCAL_WORLD_ALIGNED
+        if rates:
+            pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
+        else:
+            pin.computeJointJacobians(self.model, self.data, q)
+        placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
+        frame_jacobian = pin.getFrameJacobian(self.model, self.data, self.tool_frame, frame)
+        if rates:
+            frame_jacobian_dot = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame, frame)
+        else:
+            frame_jacobian_dot = self._zero_frame_jacobian
+        return placement.translation, placement.rotation, frame_jacobian, frame_jacobian_dot
+
+    def _tool_terms(self, q: np.ndarray, qd: np.ndarray, rates: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, J, dJ/dt (zeros unless ``rates``) as read-only arrays: pinocchio, then urdf_kernels.tool_terms."""
+        translation, rotation, frame_jacobian, frame_jacobian_dot = self.frame_terms(q, qd, rates)
+        terms = tool_terms(
+            self.coordinates == "pose",
+            self.reference_transposed,
+            translation,
+            rotation,
+            frame_jacobian,
+            frame_jacobian_dot,
+            qd,
+            rates,
+        )
+        for array in terms:
+            array.flags.writeable = False
+        return terms
+
     def _pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x(q) and J(q), computed once per configuration (one kinematics pass serves both).
 
         The arrays are shared by the calls at the same q, hence read-only.
         """
+        q = np.asarray(q, dtype=float)
         key = q.tobytes()
         if key != self._pose_key:
-            pin.computeJointJacobians(self.model, self.data, q)
-            placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
-            frame_jacobian = pin.getFrameJacobian(self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
-            self._pose_key, self._pose_value = key, self._pose_of(placement, frame_jacobian)
+            x, jacobian, _ = self._tool_terms(q, self._zero_velocity, False)
+            self._pose_key, self._pose_value = key, (x, jacobian)
         return self._pose_value
-
-    def _pose_of(self, placement: pin.SE3, frame_jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """x and J from the tool frame's placement and LOCAL_WORLD_ALIGNED Jacobian (read-only arrays)."""
-        if self.coordinates == "planar":
-            x, jacobian = placement.translation[:2].copy(), frame_jacobian[:2].copy()
-        else:
-            theta, rates_of_omega = self._orientation_rates(placement.rotation)
-            x = np.concatenate([placement.translation, theta])
-            jacobian = frame_jacobian
-            jacobian[3:] = rates_of_omega @ frame_jacobian[3:]
-        x.flags.writeable = jacobian.flags.writeable = False
-        return x, jacobian
-
-    def _orientation_rates(self, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """theta and E(theta)^-1 R_ref^T, E the roll-pitch-yaw Jacobian of omega in the reference frame.
-
-        With R = R_z(yaw) R_y(pitch) R_x(roll), omega = E d(theta)/dt for E = [R_z R_y e_x, R_z e_y, e_z],
-        whose inverse is written out (pinocchio's matrixToRpy and computeRpyJacobianInverse, WORLD, in closed form).
-        """
-        relative = self._reference_transposed @ rotation
-        (r00, _, _), (r10, _, _), (r20, r21, r22) = relative.tolist()
-        yaw = math.atan2(r10, r00)
-        pitch = math.atan2(-r20, math.hypot(r00, r10))
-        roll = math.atan2(r21, r22)
-        cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-        inverse = np.array([[cy / cp, sy / cp, 0.0], [-sy, cy, 0.0], [cy * sp / cp, sy * sp / cp, 1.0]])
-        return np.array([roll, pitch, yaw]), inverse @ self._reference_transposed
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         return self._pose(q)[0]
@@ -144,47 +155,18 @@ class UrdfRobot(RobotModel):
 
     def jacobian_dot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """dJ/dt along qd: [dJ_v/dt; E^-1 (R_ref^T dJ_w/dt - dE/dt J_theta)], J_theta = E^-1 R_ref^T J_w."""
-        key = q.tobytes() + qd.tobytes()
-        if key == self._rate_key:
-            return self._rate_value
-        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
-        pin.updateFramePlacement(self.model, self.data, self.tool_frame)
-        frame_jacobian_dot = pin.getFrameJacobianTimeVariation(
-            self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED
-        )
-        self._rate_key, self._rate_value = key, self._rate_of(self._pose(q)[1], frame_jacobian_dot, qd)
-        return self._rate_value
+        return self.kinematics(q, qd)[2]
 
     def kinematics(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x, J and dJ/dt from one pinocchio pass: computeJointJacobiansTimeVariation computes the joint
         placements and Jacobians as well as their time variation."""
         q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
         pose_key, rate_key = q.tobytes(), q.tobytes() + qd.tobytes()
-        if pose_key == self._pose_key and rate_key == self._rate_key:
-            return (*self._pose_value, self._rate_value)
-        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
-        placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
-        frame = pin.LOCAL_WORLD_ALIGNED
-        frame_jacobian = pin.getFrameJacobian(self.model, self.data, self.tool_frame, frame)
-        frame_jacobian_dot = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame, frame)
-        self._pose_key, self._pose_value = pose_key, self._pose_of(placement, frame_jacobian)
-        self._rate_key, self._rate_value = rate_key, self._rate_of(self._pose_value[1], frame_jacobian_dot, qd)
+        if pose_key != self._pose_key or rate_key != self._rate_key:
+            x, jacobian, jacobian_dot = self._tool_terms(q, qd, True)
+            self._pose_key, self._pose_value = pose_key, (x, jacobian)
+            self._rate_key, self._rate_value = rate_key, jacobian_dot
         return (*self._pose_value, self._rate_value)
-
-    def _rate_of(self, jacobian: np.ndarray, frame_jacobian_dot: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """dJ/dt from the tool frame's LOCAL_WORLD_ALIGNED Jacobian time variation (read-only), data at q."""
-        if self.coordinates == "planar":
-            frame_jacobian_dot = frame_jacobian_dot[:2].copy()
-        else:
-            angle_jacobian = jacobian[3:]
-            theta, rates_of_omega = self._orientation_rates(self.data.oMf[self.tool_frame].rotation)
-            rpy_jacobian_dot = pin.rpy.computeRpyJacobianTimeDerivative(theta, angle_jacobian @ qd, pin.WORLD)
-            inverse_rpy_jacobian = rates_of_omega @ self.orientation_reference
-            frame_jacobian_dot[3:] = rates_of_omega @ frame_jacobian_dot[3:] - inverse_rpy_jacobian @ (
-                rpy_jacobian_dot @ angle_jacobian
-            )
-        frame_jacobian_dot.flags.writeable = False
-        return frame_jacobian_dot
 
     def tool_rotation(self, q: np.ndarray) -> np.ndarray:
         """R_tool in the world frame; "planar": the 2x2 rotation by the angle of the tool's x axis in the xy plane."""
