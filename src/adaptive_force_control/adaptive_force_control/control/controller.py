@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptive_force_control.control import step_kernels
+from adaptive_force_control.control import split_step, step_kernels
 from adaptive_force_control.control.controller_types import (
     ControllerGains,
     ControllerSignals,
@@ -177,7 +177,7 @@ class AdaptiveForceMotionController:
         ``interval``: time since the previous computed sample (s), over which that sample's
         force error and adaptation rates are integrated first; None means the nominal T.
         For a model with a kernel kind this is one compiled call (step_kernels.controller_step);
-        otherwise the model's own kinematics and regressors run between step_front and step_back.
+        otherwise the model's own (pinocchio's) calls run between compiled kernels (control.split_step).
         """
         interval = self.sample_time if interval is None else float(interval)
         force = measurement.contact_force
@@ -216,47 +216,13 @@ class AdaptiveForceMotionController:
                 interval,
             )
         else:
-            q, qd, force = _floats(measurement.position), _floats(measurement.velocity), _floats(force)
-            references = (
-                _floats(reference.motion),
-                _floats(reference.motion_velocity),
-                _floats(reference.motion_acceleration),
-                _floats(reference.normal_force),
-            )
-            x, jacobian, jacobian_dot = model.kinematics(q, qd)
-            front = step_kernels.step_front(
-                surface.kernel_kind,
-                surface.kernel_parameters,
-                _floats(x),
-                _floats(jacobian),
-                _floats(jacobian_dot),
-                qd,
-                force,
-                *references,
-                gains,
-                settings,
-                bounds,
-                self._memory,
-                self._counts,
-                interval,
-            )
-            out, regular, jq, jq_inv, friction_torque, y_mu, a1, v1, a2, v2 = front
-            if regular:
-                motion_rows = _floats(model.regressor(q, qd, a1, v1))
-                other_rows = _floats(model.regressor(q, qd, a2, v2))
-                step_kernels.step_back(
-                    out,
-                    jq,
-                    jq_inv,
-                    friction_torque,
-                    y_mu,
-                    motion_rows,
-                    other_rows,
-                    references[3],
-                    gains,
-                    settings,
-                    self._memory,
-                )
+            q = _floats(measurement.position)
+            references = (reference.motion, reference.motion_velocity, reference.motion_acceleration)
+            references = (*references, reference.normal_force)
+            out = split_step.split_step(
+                model, surface, q, _floats(measurement.velocity), _floats(force), tuple(map(_floats, references)),
+                (gains, settings, bounds), self._memory, self._counts, interval,
+            )  # fmt: skip
         if out[-2] == 0.0:
             raise SingularJacobianError(
                 f"J_q is singular at q = {np.round(q, 6).tolist()} "
@@ -299,23 +265,8 @@ class AdaptiveForceMotionController:
             except (SingularJacobianError, np.linalg.LinAlgError):
                 pass
             if self.model.kernel_kind is None:
-                gains, settings, _ = self._configuration or self._configure()
-                zeros, square = np.zeros(n), np.eye(n)
-                rows = np.zeros((n, self._layout.k))
-                out = np.zeros(self._output_slices[-1].stop)
-                step_kernels.step_back(
-                    out,
-                    square,
-                    square,
-                    zeros,
-                    np.zeros((n, m)),
-                    rows,
-                    rows.copy(),
-                    np.zeros(m),
-                    gains,
-                    settings,
-                    memory.copy(),
-                )
+                configuration = self._configuration or self._configure()
+                split_step.warm_up_back(self.model, configuration, memory, m, self._output_slices[-1].stop)
         finally:
             self._memory, self._counts = memory, counts
             if self.force_filter is not None:

@@ -3,8 +3,10 @@
 The controller (control.controller) keeps its configuration and state in flat float64 arrays
 that these kernels read and update; see ``StepLayout`` for the order of their entries. For a
 model with a kernel kind (the SCARA) ``controller_step`` is the whole sample in one compiled
-call; for a model without one (a URDF arm, pinocchio) ``step_front`` and ``step_back`` do the
-algebra around the model's own x, J, dJ/dt and its two regressor evaluations.
+call; for a model without one ``step_front`` and ``step_back`` do the algebra around the model's own x, J,
+dJ/dt and its two regressor evaluations; for a URDF arm (pinocchio) ``frame_step_front`` and
+``frame_step_back`` also do the algebra around pinocchio's terms (models.urdf_kernels), so that
+Python only makes pinocchio's calls between them (control.split_step).
 
 Sizes: n joints and task coordinates, m constraints, p = n - m motion coordinates, k parameters.
 """
@@ -25,6 +27,7 @@ from adaptive_force_control.control.task_space_kernels import (
     task_terms,
 )
 from adaptive_force_control.models.model_kernels import model_kinematics, model_regressor
+from adaptive_force_control.models.urdf_kernels import combined_regressor, regressor_arguments, tool_terms
 from adaptive_force_control.surfaces.surface_kernels import normal_component
 
 #: friction compensation modes (control.controller.FrictionCompensation) as the kernels see them
@@ -220,6 +223,86 @@ def step_back(
             mu_gain = gains[2 * m + 2 * p + n + k :]
             memory[pending + m + k : pending + 2 * m + k] = -mu_gain * small_linalg.matvec_transposed(y_mu, s)
     return out
+
+
+@kernel
+def frame_step_front(
+    pose: bool,
+    reference_transposed: np.ndarray,
+    translation: np.ndarray,
+    rotation: np.ndarray,
+    frame_jacobian: np.ndarray,
+    frame_jacobian_dot: np.ndarray,
+    surface_kind: int,
+    surface_params: np.ndarray,
+    qd: np.ndarray,
+    force: np.ndarray,
+    ref_motion: np.ndarray,
+    ref_velocity: np.ndarray,
+    ref_acceleration: np.ndarray,
+    ref_normal_force: np.ndarray,
+    gains: np.ndarray,
+    settings: np.ndarray,
+    bounds: np.ndarray,
+    memory: np.ndarray,
+    counts: np.ndarray,
+    interval: float,
+) -> tuple:
+    """step_front for a URDF arm from its tool frame's pinocchio terms (urdf_kernels.tool_terms gives x, J,
+    dJ/dt), with the arguments of pinocchio's regressor calls for both row blocks of Y_beta (15).
+
+    Returns (out, regular, jq, jq_inv, friction_torque, y_mu, motion, other), ``motion`` and ``other``
+    urdf_kernels.regressor_arguments' (polarized, 4 s, qd + s w, 4 s a, qd - s w) of each block.
+    """
+    x, jacobian, jacobian_dot = tool_terms(
+        pose, reference_transposed, translation, rotation, frame_jacobian, frame_jacobian_dot, qd, True
+    )
+    out, regular, jq, jq_inv, friction_torque, y_mu, a1, v1, a2, v2 = step_front(
+        surface_kind,
+        surface_params,
+        x,
+        jacobian,
+        jacobian_dot,
+        qd,
+        force,
+        ref_motion,
+        ref_velocity,
+        ref_acceleration,
+        ref_normal_force,
+        gains,
+        settings,
+        bounds,
+        memory,
+        counts,
+        interval,
+    )
+    motion = regressor_arguments(qd, a1, v1)
+    other = regressor_arguments(qd, a2, v2)
+    return out, regular, jq, jq_inv, friction_torque, y_mu, motion, other
+
+
+@kernel
+def frame_step_back(
+    out: np.ndarray,
+    jq: np.ndarray,
+    jq_inv: np.ndarray,
+    friction_torque: np.ndarray,
+    y_mu: np.ndarray,
+    motion_terms: tuple,
+    other_terms: tuple,
+    parameter_map: np.ndarray,
+    ref_normal_force: np.ndarray,
+    gains: np.ndarray,
+    settings: np.ndarray,
+    memory: np.ndarray,
+) -> np.ndarray:
+    """step_back from pinocchio's regressors: each ``*_terms`` is (Y_plus, Y_minus, 4 s) of one row block
+    (urdf_dynamics.JointSpaceDynamics.regressor_terms), combined by urdf_kernels.combined_regressor."""
+    motion_rows = combined_regressor(motion_terms[0], motion_terms[1], motion_terms[2], parameter_map)
+    other_rows = combined_regressor(other_terms[0], other_terms[1], other_terms[2], parameter_map)
+    return step_back(
+        out, jq, jq_inv, friction_torque, y_mu, motion_rows, other_rows, ref_normal_force, gains, settings, memory
+    )
 
 
 @kernel
