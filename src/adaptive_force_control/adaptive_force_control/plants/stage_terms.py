@@ -61,7 +61,8 @@ class PlantConstants(NamedTuple):
     lower: np.ndarray  # r_p's range over which the surface exists
     upper: np.ndarray
     min_singular_value: float
-    #: a cache, not a constant: the last x(q), J(q) a PYTHON_MODEL robot gave, [valid, q, x, J (row major)]
+    #: a cache, not a constant: the last x(q), J(q) a PYTHON_MODEL robot gave, [valid, q, x, J (row major)], then
+    #: its last terms of a request for rates and dynamics, [valid, q, qd, x, J, dJ/dt, M, C qd + g]
     memo: np.ndarray
 
 
@@ -99,8 +100,8 @@ def register(owner: object, model: RobotModel, beta: np.ndarray) -> int:
 
 
 def memo_buffer(dof: int) -> np.ndarray:
-    """An empty PlantConstants.memo for a robot of ``dof`` joints."""
-    return np.zeros(1 + 2 * dof + dof * dof)
+    """An empty PlantConstants.memo for a robot of ``dof`` joints (see _python_robot)."""
+    return np.zeros(2 + 6 * dof + 4 * dof * dof)
 
 
 def _fill(handle: int, q: np.ndarray, qd: np.ndarray, what: int, out: np.ndarray) -> None:
@@ -166,15 +167,30 @@ def _python_terms(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, what: in
 
 @kernel
 def _python_robot(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, what: int) -> tuple:
-    """x, J, dJ/dt, M, C qd + g, g of a PYTHON_MODEL robot: one object-mode call, or the memo for x, J.
+    """x, J, dJ/dt, M, C qd + g, g of a PYTHON_MODEL robot: one object-mode call, or the memo (plant.memo):
+    x, J of the last configuration, and all the terms of the last request for rates and dynamics (the
+    measurement's and the next RK4 step's first stage are at the same state).
 
     A URDF arm's tool frame terms become x, J, dJ/dt here (urdf_kernels.tool_terms).
     """
     n, memo = q.shape[0], plant.memo
     size = n * n
+    full = 1 + 2 * n + size  # where the memo of the last rates-and-dynamics request starts
     if what == KINEMATICS and memo[0] == 1.0 and np.all(memo[1 : 1 + n] == q):
         x, jacobian, zero = memo[1 + n : 1 + 2 * n].copy(), _block(memo, 1 + 2 * n, n, n), np.zeros((n, n))
         return x, jacobian, zero, zero.copy(), np.zeros(n), np.zeros(n)
+    complete = (what & (RATES | DYNAMICS)) == RATES | DYNAMICS and (what & GRAVITY) == 0
+    same_state = np.all(memo[full + 1 : full + 1 + n] == q) and np.all(memo[full + 1 + n : full + 1 + 2 * n] == qd)
+    if complete and memo[full] == 1.0 and same_state:
+        at = full + 1 + 3 * n
+        return (
+            memo[full + 1 + 2 * n : at].copy(),
+            _block(memo, at, n, n),
+            _block(memo, at + size, n, n),
+            _block(memo, at + 2 * size, n, n),
+            memo[at + 3 * size : at + 3 * size + n].copy(),
+            np.zeros(n),
+        )
     out = _python_terms(plant, q, qd, what)
     dynamics = out.shape[0] - size - 2 * n
     if out[0] == READY:
@@ -190,19 +206,25 @@ def _python_robot(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, what: in
             qd,
             (what & RATES) != 0,
         )
+    inertia, bias = _block(out, dynamics, n, n), out[dynamics + size : dynamics + size + n].copy()
     memo[0] = 1.0
     memo[1 : 1 + n] = q
     memo[1 + n : 1 + 2 * n] = x
     for i in range(n):
         memo[1 + 2 * n + i * n : 1 + 3 * n + i * n] = jacobian[i]
-    return (
-        x,
-        jacobian,
-        jacobian_dot,
-        _block(out, dynamics, n, n),
-        out[dynamics + size : dynamics + size + n].copy(),
-        out[dynamics + size + n :].copy(),
-    )
+    if complete:
+        memo[full] = 1.0
+        memo[full + 1 : full + 1 + n] = q
+        memo[full + 1 + n : full + 1 + 2 * n] = qd
+        at = full + 1 + 2 * n
+        memo[at : at + n] = x
+        at += n
+        for i in range(n):
+            memo[at + i * n : at + (i + 1) * n] = jacobian[i]
+            memo[at + size + i * n : at + size + (i + 1) * n] = jacobian_dot[i]
+            memo[at + 2 * size + i * n : at + 2 * size + (i + 1) * n] = inertia[i]
+        memo[at + 3 * size : at + 3 * size + n] = bias
+    return x, jacobian, jacobian_dot, inertia, bias, out[dynamics + size + n :].copy()
 
 
 @kernel
