@@ -20,7 +20,6 @@ from adaptive_force_control import compiled
 from adaptive_force_control.compiled import kernel, objmode
 from adaptive_force_control.models.model_kernels import model_bias_forces, model_inertia, model_kinematics
 from adaptive_force_control.models.robot_model import RobotModel
-from adaptive_force_control.models.urdf_kernels import tool_terms
 from adaptive_force_control.small_linalg import matvec
 from adaptive_force_control.surfaces.surface_kernels import surface_friction_directions, surface_task_frame
 
@@ -32,8 +31,6 @@ RATES = 2
 DYNAMICS = 4
 GRAVITY = 8
 FRICTION = 16
-#: the form of the kinematics a PYTHON_MODEL robot gives (see _fill): x, J, dJ/dt; a URDF tool frame's terms
-READY, FRAME_PLANAR, FRAME_POSE = 0.0, 1.0, 2.0
 
 _REGISTRY: dict[int, tuple[RobotModel, np.ndarray]] = {}
 
@@ -57,8 +54,7 @@ class PlantConstants(NamedTuple):
     lower: np.ndarray  # r_p's range over which the surface exists
     upper: np.ndarray
     min_singular_value: float
-    #: a cache, not a constant: the last x(q), J(q) a PYTHON_MODEL robot gave, [valid, q, x, J (row major)], then
-    #: its last terms of a request for rates and dynamics, [valid, q, qd, x, J, dJ/dt, M, C qd + g]
+    #: a cache, not a constant: the last x(q), J(q) a PYTHON_MODEL robot gave, [valid, q, x, J (row major)]
     memo: np.ndarray
 
 
@@ -101,131 +97,63 @@ def register(owner: object, model: RobotModel, beta: np.ndarray) -> int:
 
 
 def memo_buffer(dof: int) -> np.ndarray:
-    """An empty PlantConstants.memo for a robot of ``dof`` joints (see _python_robot)."""
-    return np.zeros(2 + 6 * dof + 4 * dof * dof)
+    """An empty PlantConstants.memo for a robot of ``dof`` joints."""
+    return np.zeros(1 + 2 * dof + dof * dof)
 
 
 def _fill(handle: int, q: np.ndarray, qd: np.ndarray, what: int, out: np.ndarray) -> None:
-    """Write the registered robot's terms at (q, qd) into ``out``: its form, its kinematics, then M, C qd + g
-    and g (see _python_robot; one flat array is the cheapest value to hand from compiled code to Python and
-    back; matrices row major). A robot with ``frame_terms`` (a URDF arm, urdf_robot.UrdfRobot) gives its tool
-    frame's pinocchio terms (FRAME_PLANAR, FRAME_POSE: p, R_tool, R_ref^T, the frame's Jacobian and its time
-    variation), which urdf_kernels.tool_terms turns into x, J, dJ/dt in compiled code; any other robot gives
-    x, J, dJ/dt themselves (READY)."""
+    """Write the registered robot's terms at (q, qd) into ``out``: x, J, dJ/dt, M, C qd + g, g (matrices
+    row major; one flat array is the cheapest value to hand from compiled code to Python and back)."""
     model, beta = _REGISTRY[handle]
     n = q.shape[0]
     size = n * n
-    dynamics = out.shape[0] - size - 2 * n
-    rates = bool(what & RATES)
-    frame_terms = getattr(model, "frame_terms", None)
-    if frame_terms is not None:
-        translation, rotation, frame_jacobian, frame_jacobian_dot = frame_terms(q, qd, rates)
-        out[0] = FRAME_POSE if model.coordinates == "pose" else FRAME_PLANAR
-        out[1:4] = translation
-        out[4:13] = rotation.ravel()
-        out[13:22] = model.reference_transposed.ravel()
-        out[22 : 22 + 6 * n] = frame_jacobian.ravel()
-        if rates:
-            out[22 + 6 * n : 22 + 12 * n] = frame_jacobian_dot.ravel()
+    if what & RATES:
+        x, jacobian, jacobian_dot = model.kinematics(q, qd)
+        out[n + size : n + 2 * size] = jacobian_dot.ravel()
     else:
-        if rates:
-            x, jacobian, jacobian_dot = model.kinematics(q, qd)
-            out[1 + n + size : 1 + n + 2 * size] = jacobian_dot.ravel()
-        else:
-            x, jacobian = model.forward_kinematics(q), model.jacobian(q)
-        out[0] = READY
-        out[1 : 1 + n] = x
-        out[1 + n : 1 + n + size] = jacobian.ravel()
+        x, jacobian = model.forward_kinematics(q), model.jacobian(q)
+    out[:n] = x
+    out[n : n + size] = jacobian.ravel()
     if what & DYNAMICS:
-        out[dynamics : dynamics + size] = model.inertia(q, beta).ravel()
-        out[dynamics + size : dynamics + size + n] = model.bias_forces(q, qd, beta)
+        out[n + 2 * size : n + 3 * size] = model.inertia(q, beta).ravel()
+        out[n + 3 * size : 2 * n + 3 * size] = model.bias_forces(q, qd, beta)
     if what & GRAVITY:
-        out[dynamics + size + n :] = model.gravity(q, beta)
+        out[2 * n + 3 * size :] = model.gravity(q, beta)
 
 
 @kernel
-def _block(values: np.ndarray, start: int, rows: int, columns: int) -> np.ndarray:
-    """The rows x columns matrix stored row major in values[start:]."""
-    matrix = np.empty((rows, columns))
-    for i in range(rows):
-        for j in range(columns):
-            matrix[i, j] = values[start + i * columns + j]
+def _matrix(values: np.ndarray, start: int, n: int) -> np.ndarray:
+    """The n x n matrix stored row major in values[start:]."""
+    matrix = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            matrix[i, j] = values[start + i * n + j]
     return matrix
 
 
 @kernel
-def _python_terms(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, what: int) -> np.ndarray:
-    """The registered robot's terms at (q, qd) as _fill writes them: one object-mode call (nothing else here:
-    numba runs the compiled code around an object-mode block slower when both share a function)."""
-    n = q.shape[0]
-    size = n * n
-    out = np.zeros(1 + max(n + 2 * size, 21 + 12 * n) + size + 2 * n)  # the larger of _fill's two forms
-    handle = plant.handle
-    with objmode():
-        _fill(handle, q, qd, what, out)
-    return out
-
-
-@kernel
 def _python_robot(plant: PlantConstants, q: np.ndarray, qd: np.ndarray, what: int) -> tuple:
-    """x, J, dJ/dt, M, C qd + g, g of a PYTHON_MODEL robot: one object-mode call, or the memo (plant.memo):
-    x, J of the last configuration, and all the terms of the last request for rates and dynamics (the
-    measurement's and the next RK4 step's first stage are at the same state).
-
-    A URDF arm's tool frame terms become x, J, dJ/dt here (urdf_kernels.tool_terms).
-    """
+    """x, J, dJ/dt, M, C qd + g, g of a PYTHON_MODEL robot: one object-mode call, or the memo for x, J."""
     n, memo = q.shape[0], plant.memo
     size = n * n
-    full = 1 + 2 * n + size  # where the memo of the last rates-and-dynamics request starts
+    out = np.zeros(3 * n + 3 * size)
     if what == KINEMATICS and memo[0] == 1.0 and np.all(memo[1 : 1 + n] == q):
-        x, jacobian, zero = memo[1 + n : 1 + 2 * n].copy(), _block(memo, 1 + 2 * n, n, n), np.zeros((n, n))
-        return x, jacobian, zero, zero.copy(), np.zeros(n), np.zeros(n)
-    complete = (what & (RATES | DYNAMICS)) == RATES | DYNAMICS and (what & GRAVITY) == 0
-    same_state = np.all(memo[full + 1 : full + 1 + n] == q) and np.all(memo[full + 1 + n : full + 1 + 2 * n] == qd)
-    if complete and memo[full] == 1.0 and same_state:
-        at = full + 1 + 3 * n
-        return (
-            memo[full + 1 + 2 * n : at].copy(),
-            _block(memo, at, n, n),
-            _block(memo, at + size, n, n),
-            _block(memo, at + 2 * size, n, n),
-            memo[at + 3 * size : at + 3 * size + n].copy(),
-            np.zeros(n),
-        )
-    out = _python_terms(plant, q, qd, what)
-    dynamics = out.shape[0] - size - 2 * n
-    if out[0] == READY:
-        x, jacobian, jacobian_dot = out[1 : 1 + n].copy(), _block(out, 1 + n, n, n), _block(out, 1 + n + size, n, n)
+        out[: n + size] = memo[1 + n :]
     else:
-        x, jacobian, jacobian_dot = tool_terms(
-            out[0] == FRAME_POSE,
-            _block(out, 13, 3, 3),
-            out[1:4],
-            _block(out, 4, 3, 3),
-            _block(out, 22, 6, n),
-            _block(out, 22 + 6 * n, 6, n),
-            qd,
-            (what & RATES) != 0,
-        )
-    inertia, bias = _block(out, dynamics, n, n), out[dynamics + size : dynamics + size + n].copy()
-    memo[0] = 1.0
-    memo[1 : 1 + n] = q
-    memo[1 + n : 1 + 2 * n] = x
-    for i in range(n):
-        memo[1 + 2 * n + i * n : 1 + 3 * n + i * n] = jacobian[i]
-    if complete:
-        memo[full] = 1.0
-        memo[full + 1 : full + 1 + n] = q
-        memo[full + 1 + n : full + 1 + 2 * n] = qd
-        at = full + 1 + 2 * n
-        memo[at : at + n] = x
-        at += n
-        for i in range(n):
-            memo[at + i * n : at + (i + 1) * n] = jacobian[i]
-            memo[at + size + i * n : at + size + (i + 1) * n] = jacobian_dot[i]
-            memo[at + 2 * size + i * n : at + 2 * size + (i + 1) * n] = inertia[i]
-        memo[at + 3 * size : at + 3 * size + n] = bias
-    return x, jacobian, jacobian_dot, inertia, bias, out[dynamics + size + n :].copy()
+        handle = plant.handle
+        with objmode():
+            _fill(handle, q, qd, what, out)
+        memo[0] = 1.0
+        memo[1 : 1 + n] = q
+        memo[1 + n :] = out[: n + size]
+    return (
+        out[:n].copy(),
+        _matrix(out, n, n),
+        _matrix(out, n + size, n),
+        _matrix(out, n + 2 * size, n),
+        out[n + 3 * size : 2 * n + 3 * size].copy(),
+        out[2 * n + 3 * size :].copy(),
+    )
 
 
 @kernel
