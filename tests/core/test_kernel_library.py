@@ -25,23 +25,26 @@ import numpy as np
 from adaptive_force_control import compiled, small_linalg
 matrix = np.array([[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]])
 inverse = small_linalg.inverse(matrix[::1, ::1])
+back = small_linalg.inverse(inverse)  # an array the library made is one the library takes
 ahead = compiled.AHEAD_OF_TIME
 view = small_linalg.inverse(np.asfortranarray(matrix))
 numba_before = "numba" in sys.modules
 other = small_linalg.smallest_singular_value(matrix) if "--other" in sys.argv else None
-integer = small_linalg.inverse(np.array([[4, 1], [2, 3]])).tolist() if "--integer" in sys.argv else None
-print(json.dumps({"integer": integer, "ahead": ahead, "after": compiled.AHEAD_OF_TIME, "numba_before": numba_before,
-                  "numba": "numba" in sys.modules, "inverse": inverse.tolist(), "view": view.tolist(),
-                  "builtin": type(small_linalg.inverse).__name__, "other": other}))
+integers = np.array([[4, 1], [2, 3]])  # matmul is in the library, for float64 matrices only
+product = small_linalg.matmul(integers, np.eye(2) * 0.5).tolist() if "--integers" in sys.argv else None
+print(json.dumps({"product": product, "ahead": ahead, "after": compiled.AHEAD_OF_TIME, "numba_before": numba_before,
+                  "numba": "numba" in sys.modules, "inverse": inverse.tolist(), "back": back.tolist(),
+                  "view": view.tolist(), "builtin": type(small_linalg.inverse).__name__, "other": other}))
 """
 
-#: builds a library of small_linalg.inverse alone (the kernel the program calls), in the cache root given
+#: builds a library of small_linalg.inverse and matmul alone (kernels the program calls), in the cache root given
 BUILD = """
 import numpy as np
 from adaptive_force_control import small_linalg
 from adaptive_force_control.runners import kernel_library
 small_linalg.inverse(np.eye(3))
 small_linalg.inverse(np.eye(3)[:, ::1].T)
+small_linalg.matmul(np.eye(2), np.eye(2))
 assert kernel_library.build(print) is not None
 """
 
@@ -69,6 +72,7 @@ def test_a_built_library_runs_the_kernels_without_numba_and_gives_the_same_numbe
     assert ahead["inverse"] == jit["inverse"] == ahead["view"]  # bit for bit; any layout is taken
     expected = np.linalg.inv(np.array([[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]]))
     np.testing.assert_allclose(ahead["inverse"], expected, rtol=1e-13)
+    np.testing.assert_allclose(ahead["back"], [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]], rtol=1e-13)
 
 
 def test_a_kernel_the_library_lacks_hands_over_to_numba_at_its_first_call(built: Path):
@@ -82,10 +86,10 @@ def test_a_kernel_the_library_lacks_hands_over_to_numba_at_its_first_call(built:
 
 
 def test_arguments_the_library_was_not_built_for_go_to_numba(built: Path):
-    """An integer matrix, which the library's float code would misread, is computed by numba's dispatcher."""
-    ahead = json.loads(run(PROGRAM, built, "--integer").stdout)
+    """An integer matrix, which the library's float64 code would misread, is multiplied by numba's dispatcher."""
+    ahead = json.loads(run(PROGRAM, built, "--integers").stdout)
     assert ahead["ahead"] and not ahead["after"] and ahead["numba"]
-    np.testing.assert_allclose(ahead["integer"], np.linalg.inv([[4.0, 1.0], [2.0, 3.0]]), rtol=1e-13)
+    assert ahead["product"] == [[2.0, 0.5], [1.0, 1.5]]
 
 
 def test_a_library_of_other_sources_is_not_loaded(built: Path):
@@ -99,7 +103,7 @@ def test_a_library_of_other_sources_is_not_loaded(built: Path):
 
 
 def test_a_library_that_does_not_load_is_reported_and_the_kernels_compile_just_in_time(built: Path):
-    library_file = next(path for path in built.rglob("*") if path.name.startswith(kernel_library.MODULE))
+    library_file = next(path for path in built.rglob(f"{kernel_library.MODULE}*.so"))
     kept = library_file.read_bytes()
     library_file.write_bytes(b"not an extension module")
     try:

@@ -76,12 +76,16 @@ def _load_library() -> dict[str, tuple[Callable, list]]:
         manifest = json.loads(manifest_path.read_text())
         if manifest.get("digest") != SOURCES_DIGEST:
             return {}
-        functions = {}
+        functions, modules = {}, {}
         for key, entry in manifest["kernels"].items():
-            loader = importlib.machinery.ExtensionFileLoader(entry["module"], str(folder / entry["file"]))
-            module = importlib.util.module_from_spec(importlib.util.spec_from_loader(entry["module"], loader))
-            loader.exec_module(module)
-            functions[key] = getattr(module, manifest["function"]), entry["arguments"]
+            if entry["module"] not in modules:
+                loader = importlib.machinery.ExtensionFileLoader(entry["module"], str(folder / entry["file"]))
+                modules[entry["module"]] = importlib.util.module_from_spec(
+                    importlib.util.spec_from_loader(entry["module"], loader)
+                )
+                loader.exec_module(modules[entry["module"]])
+            module = modules[entry["module"]]
+            functions[key] = getattr(module, entry["function"]), entry["arguments"]
         return functions
     except (OSError, ImportError, KeyError, AttributeError, ValueError) as error:
         print(
@@ -188,7 +192,7 @@ def _conditions(expression: str, kind) -> list[str]:
     if kind[0] == "array":  # ["array", dimensions, dtype]
         return [
             f"{expression}.__class__ is ndarray",
-            f"{expression}.dtype is dtypes[{kind[2]!r}]",
+            f"{expression}.dtype == dtypes[{kind[2]!r}]",
             f"{expression}.ndim == {kind[1]}",
         ]
     checks = [f"isinstance({expression}, tuple)", f"len({expression}) == {len(kind[1])}"]

@@ -1,15 +1,15 @@
-"""Build the kernels' ahead-of-time library: the kernels Python called in this process, in one extension module.
+"""Build the kernels' ahead-of-time library: the kernels Python called in this process, as extension modules.
 
 ``runners.warm_cache`` runs every shipped scenario with numba compiling just in time, then calls
 ``build``: each kernel numba compiled for a call from Python (``compiled.entry_points()``) is
 compiled again by numba's ahead-of-time compiler (``numba.pycc``, which needs a C compiler), for the
 argument types it was called with but every array's layout left open ('A': any strides, so a view
-is as welcome as a fresh array), into an extension module of its own. The modules and their
-manifest (kernel -> module) go to ``kernel_cache.library_directory()``; ``compiled`` imports them
-in the processes that follow, which then need neither numba nor its cache. The manifest is written
-last, so a build that fails or is interrupted leaves no library that half loads. A kernel called
-with two kinds of arguments (two layouts aside) is left out of the library, and is compiled just in
-time when it is called.
+is as welcome as a fresh array), into extension modules (one for each large kernel, one for the
+small ones). The modules and their manifest (kernel -> module, function, argument kinds) go to
+``kernel_cache.library_directory()``; ``compiled`` imports them in the processes that follow, which
+then need neither numba nor its cache. The manifest is written last, so a build that fails or is
+interrupted leaves no library that half loads. A kernel called with two kinds of arguments (two
+layouts aside) is left out of the library, and is compiled just in time when it is called.
 """
 
 from __future__ import annotations
@@ -74,11 +74,12 @@ def exports(entry_points: list[tuple[str, object]]) -> tuple[dict[str, tuple], l
     return exported, left_out
 
 
-def _compile(task: tuple[str, str, tuple, object, str]) -> tuple[str, str, float, str]:
-    """Compile one kernel into an extension module of its own: (key, the module's file name, seconds, error)."""
+def _compile(task: tuple[str, list[tuple[str, str, tuple, object]], str]) -> tuple[list[str], str, float, str]:
+    """Compile kernels into one extension module: (their keys, the module's file name, seconds, error)."""
     from numba.core.errors import NumbaPendingDeprecationWarning
 
-    key, module, arguments, result, folder = task
+    module, kernels, folder = task
+    keys = [key for key, _, _, _ in kernels]
     started = time.perf_counter()
     try:
         with warnings.catch_warnings():
@@ -88,19 +89,20 @@ def _compile(task: tuple[str, str, tuple, object, str]) -> tuple[str, str, float
             library = CC(module)
             library.output_dir = folder
             library.target_cpu = "host"  # built where it runs: in the user's cache folder, for these sources
-            library.export(EXPORTED, result(*arguments))(_DISPATCHERS[key].py_func)
+            for key, name, arguments, result in kernels:
+                library.export(name, result(*arguments))(_DISPATCHERS[key].py_func)
             warnings.simplefilter("ignore")
             library.compile()
         built = next(Path(folder).glob(f"{module}.*"))
     except Exception as error:  # a missing C compiler, a kernel pycc cannot take: the runs compile it just in time
-        return key, "", time.perf_counter() - started, f"{type(error).__name__}: {error}"
-    return key, built.name, time.perf_counter() - started, ""
+        return keys, "", time.perf_counter() - started, f"{type(error).__name__}: {error}"
+    return keys, built.name, time.perf_counter() - started, ""
 
 
-#: the function each kernel's module exports
-EXPORTED = "kernel"
 #: the dispatchers of the kernels being built (the worker processes are forked: they have them too)
 _DISPATCHERS: dict[str, object] = {}
+#: kernels whose largest cache entry is smaller than this (bytes) share one module (each module costs seconds)
+SMALL = 400_000
 
 
 def estimated_cost(key: str) -> int:
@@ -113,13 +115,14 @@ def estimated_cost(key: str) -> int:
 def build(log=print, workers: int | None = None) -> Path | None:
     """Build the library of the kernels this process called; its folder, or None (and why, logged) when none built.
 
-    One extension module per kernel (LLVM takes far longer over one module of them all), compiled
-    by ``workers`` forked processes (default: one per core).
+    One extension module per large kernel (LLVM takes far longer over one module of them all) and
+    one for all the small ones (each module has a fixed cost of seconds), compiled by ``workers``
+    forked processes (default one: each process compiles the kernels' shared callees again).
     """
     exported, left_out = exports(compiled.entry_points())
     _DISPATCHERS.clear()
     _DISPATCHERS.update(compiled.entry_points())
-    tasks, kinds = [], {}
+    entries, kinds = [], {}
     target = kernel_cache.library_directory(compiled.SOURCES_DIGEST)
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".library-", dir=target.parent))
@@ -129,26 +132,40 @@ def build(log=print, workers: int | None = None) -> Path | None:
         if result is None:
             left_out.append(f"{key}: its result type ({dispatcher.overloads[dispatcher.signatures[0]].signature})")
             continue
-        tasks.append((key, f"{MODULE}_{index}", arguments, result, str(staging)))
+        entries.append((estimated_cost(key), (key, f"kernel_{index}", arguments, result)))
         kinds[key] = [argument_kind(argument) for argument in arguments]
     for sentence in left_out:
         log(f"left out of the kernels' library (compiled just in time instead): {sentence}")
-    tasks.sort(key=lambda task: -estimated_cost(task[0]))  # the longest first: the workers end together
-    workers = workers or os.cpu_count() or 1
-    log(f"building the kernels' library: {len(tasks)} kernels ahead of time, {workers} at a time (a minute or two) ...")
+    small = [entry for cost, entry in entries if cost < SMALL]
+    large = [entry for cost, entry in sorted(entries, key=lambda item: -item[0]) if cost >= SMALL]
+    groups = ([small] if small else []) + [[entry] for entry in large]
+    tasks = [(f"{MODULE}_{index}", group, str(staging)) for index, group in enumerate(groups)]
+    workers = workers or 1
+    log(
+        f"building the kernels' library: {len(entries)} kernels in {len(tasks)} modules ahead of time, "
+        f"{workers} at a time (a few minutes) ..."
+    )
     started, kernels = time.perf_counter(), {}
+    names = {key: name for _, (key, name, _, _) in entries}
     with multiprocessing.get_context("fork").Pool(workers) as pool:
-        for done, (key, file, seconds, error) in enumerate(pool.imap_unordered(_compile, tasks), start=1):
+        for done, (keys, file, seconds, error) in enumerate(pool.imap_unordered(_compile, tasks), start=1):
+            which = keys[0] if len(keys) == 1 else f"{len(keys)} small kernels"
             if error:
-                log(f"  {done}/{len(tasks)} {key} not built ({error}): compiled just in time instead")
-            else:
-                kernels[key] = {"module": file.split(".")[0], "file": file, "arguments": kinds[key]}
-                log(f"  {done}/{len(tasks)} {key} ({seconds:.0f} s)")
+                log(f"  {done}/{len(tasks)} {which} not built ({error}): compiled just in time instead")
+                continue
+            for key in keys:
+                kernels[key] = {
+                    "module": file.split(".")[0],
+                    "file": file,
+                    "function": names[key],
+                    "arguments": kinds[key],
+                }
+            log(f"  {done}/{len(tasks)} {which} ({seconds:.0f} s)")
     if not kernels:
         shutil.rmtree(staging, ignore_errors=True)
         log("no kernels' library built: the runs compile just in time")
         return None
-    manifest = {"digest": compiled.SOURCES_DIGEST, "function": EXPORTED, "kernels": kernels}
+    manifest = {"digest": compiled.SOURCES_DIGEST, "kernels": kernels}
     (staging / kernel_cache.LIBRARY_MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     shutil.rmtree(target, ignore_errors=True)
     os.replace(staging, target)

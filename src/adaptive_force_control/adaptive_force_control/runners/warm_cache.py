@@ -48,6 +48,10 @@ def warm(path: Path, samples: int) -> tuple[str, float]:
     return result.termination, time.perf_counter() - start
 
 
+def say(pad: str, line: str) -> None:
+    print(f"{pad}{line}", file=sys.stderr, flush=True)
+
+
 def again(arguments: list[str]) -> int:
     """Run the warm-up with ``arguments`` in a fresh process compiling just in time; its exit status."""
     command = [sys.executable, "-m", "adaptive_force_control.runners.warm_cache", *arguments]
@@ -60,11 +64,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--samples", type=int, default=5, help="computed samples per scenario (at least 2)")
     parser.add_argument("--indent", type=int, default=0, help="spaces before each printed line")
     parser.add_argument("--no-library", action="store_true", help="warm the cache only; build no kernels' library")
+    parser.add_argument("--library-workers", type=int, default=None, help="processes compiling the library (default 1)")
     parser.add_argument("--build-library", action="store_true", help=argparse.SUPPRESS)  # the second pass
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(arguments)
     if AHEAD_OF_TIME:  # this process runs the library: the warm-up needs numba's own compilation
         return again(arguments)
+    if args.library_workers is not None and args.library_workers < 1:
+        parser.error(f"--library-workers must be at least 1, got {args.library_workers}")
     if args.samples < 2:
         parser.error(f"--samples must be at least 2, got {args.samples}")
     paths = sorted(args.scenarios_dir.glob("*.yaml"))
@@ -88,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"{pad}{path.name}: {args.samples} samples ({termination}) in {seconds:.1f} s", file=sys.stderr)
     if args.build_library:
-        return 0 if kernel_library.build(lambda line: print(f"{pad}{line}", file=sys.stderr, flush=True)) else 1
+        return 0 if kernel_library.build(lambda line: say(pad, line), args.library_workers) else 1
     if not INTERPRETED and not args.no_library:
         again([*arguments, "--build-library"])
     for stale in kernel_cache.prune_stale_caches():
