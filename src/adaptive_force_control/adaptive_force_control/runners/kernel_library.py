@@ -169,5 +169,9 @@ def build(log=print, workers: int | None = None) -> Path | None:
     (staging / kernel_cache.LIBRARY_MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     shutil.rmtree(target, ignore_errors=True)
     os.replace(staging, target)
-    log(f"kernels' library built in {time.perf_counter() - started:.0f} s: {len(kernels)} modules in {target}")
+    modules = len({entry["module"] for entry in kernels.values()})
+    log(
+        f"kernels' library built in {time.perf_counter() - started:.0f} s: "
+        f"{len(kernels)} kernels, {modules} modules in {target}"
+    )
     return target

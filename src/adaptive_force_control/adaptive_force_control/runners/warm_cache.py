@@ -1,21 +1,21 @@
 """Fill numba's on-disk cache and build the kernels' library: every shipped scenario for a few samples, so that
 no run compiles.
 
-    python -m adaptive_force_control.runners.warm_cache [--scenarios-dir DIR] [--samples N]
+    python -m adaptive_force_control.runners.warm_cache [--scenarios-dir DIR] [--samples N] [--no-library]
 
-Each scenario (``DIR/*.yaml``, default config/scenarios) runs in this process for ``--samples``
-computed samples through the in-process runner (the controller, the plant, the sensor chain,
-q_sigma_min), and its controller's ``warm_up()`` runs too (what the controller node does before
-its first state); every kernel signature those runs use is then compiled and written to the
-cache folder (adaptive_force_control.kernel_cache.cache_directory()), or loaded from it when it is
-there already. Then a fresh process runs the scenarios again, its kernels all loaded from that cache
-(so that the kernels it compiled are just those Python called) and builds them into the
-ahead-of-time library (``runners.kernel_library``: one extension module the runs that follow
-import without numba; ``--no-library`` leaves it out). Both run with numba compiling just in time
-(``AFC_KERNELS=jit``; started otherwise, it starts itself again so). Then it removes the caches of
+Each scenario (``DIR/*.yaml``, default config/scenarios) runs for ``--samples`` computed samples
+through the in-process runner (the controller, the plant, the sensor chain, q_sigma_min), and its
+controller's ``warm_up()`` runs too (what the controller node does before its first state): every
+kernel signature those runs use is compiled and written to the cache folder
+(adaptive_force_control.kernel_cache.cache_directory()), or loaded from it when it is there
+already. Then a second process runs the scenarios again, its kernels all loaded from that cache (so
+that the kernels it compiled are just those Python called), and builds them into the ahead-of-time
+library (``runners.kernel_library``: extension modules the runs that follow import without numba;
+``--no-library`` leaves it out). Both run in processes of their own, compiling just in time
+(``AFC_KERNELS=jit``) at LLVM's optimisation level 1 (see ``again``). Then it removes the caches of
 other states of the sources and marks this one warm (``python -m adaptive_force_control.kernel_cache
---is-warm`` then exits 0: the install step asks it).
-Prints what it ran, where the cache is and how long each scenario took.
+--is-warm`` then exits 0: the install step asks it). Prints what it ran, where the cache is and how
+long each scenario and each of the library's modules took.
 """
 
 from __future__ import annotations
@@ -52,10 +52,22 @@ def say(pad: str, line: str) -> None:
     print(f"{pad}{line}", file=sys.stderr, flush=True)
 
 
+#: set in the processes of the warm-up itself (started by ``again``)
+WARMING = "AFC_WARMING_KERNELS"
+
+
 def again(arguments: list[str]) -> int:
-    """Run the warm-up with ``arguments`` in a fresh process compiling just in time; its exit status."""
+    """Run the warm-up with ``arguments`` in a fresh process compiling just in time; its exit status.
+
+    It compiles at LLVM's optimisation level 1 (``NUMBA_OPT=1``, unless NUMBA_OPT is set): without
+    fast-math the level cannot change a number, and measured here it changed no speed either (the
+    library's SCARA step 11.5-11.7 µs at level 1 against 11.5-12.0 at level 3, the plant's sample
+    17.5 against 17.3 µs), while the library compiled in 78 s instead of 263 s.
+    """
     command = [sys.executable, "-m", "adaptive_force_control.runners.warm_cache", *arguments]
-    return subprocess.run(command, env={**os.environ, "AFC_KERNELS": "jit"}, check=False).returncode
+    environment = {**os.environ, "AFC_KERNELS": "jit", WARMING: "1"}
+    environment.setdefault("NUMBA_OPT", "1")
+    return subprocess.run(command, env=environment, check=False).returncode
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,8 +80,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--build-library", action="store_true", help=argparse.SUPPRESS)  # the second pass
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(arguments)
-    if AHEAD_OF_TIME:  # this process runs the library: the warm-up needs numba's own compilation
-        return again(arguments)
     if args.library_workers is not None and args.library_workers < 1:
         parser.error(f"--library-workers must be at least 1, got {args.library_workers}")
     if args.samples < 2:
@@ -77,6 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     paths = sorted(args.scenarios_dir.glob("*.yaml"))
     if not paths:
         parser.error(f"no scenario files (*.yaml) in {args.scenarios_dir}")
+    if os.environ.get(WARMING) != "1" or AHEAD_OF_TIME:  # the warm-up runs in processes compiling just in time
+        return again(arguments)
     pad = " " * max(args.indent, 0)
     if args.build_library:
         print(
