@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 source scripts/venv.sh
-ensure_venv
+ensure_venv --no-library
 echo "ruff check ..."
 "$VENV/bin/ruff" check src tests benchmarks
 exec "$VENV/bin/python" -m pytest "$@"

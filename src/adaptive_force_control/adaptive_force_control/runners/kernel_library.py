@@ -161,11 +161,15 @@ def build(log=print, workers: int | None = None) -> Path | None:
                     "arguments": kinds[key],
                 }
             log(f"  {done}/{len(tasks)} {which} ({seconds:.0f} s)")
-    if not kernels:
-        shutil.rmtree(staging, ignore_errors=True)
-        log("no kernels' library built: the runs compile just in time")
-        return None
     manifest = {"digest": compiled.SOURCES_DIGEST, "kernels": kernels}
+    if not kernels:  # a manifest of no kernels: the install step does not try again for these sources
+        for path in staging.iterdir():
+            path.unlink()
+        (staging / kernel_cache.LIBRARY_MANIFEST).write_text(json.dumps(manifest) + "\n")
+        shutil.rmtree(target, ignore_errors=True)
+        os.replace(staging, target)
+        log("no kernels' library built: the runs load the kernels from numba's cache")
+        return None
     (staging / kernel_cache.LIBRARY_MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     shutil.rmtree(target, ignore_errors=True)
     os.replace(staging, target)

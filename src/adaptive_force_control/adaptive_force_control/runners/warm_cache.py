@@ -77,7 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--indent", type=int, default=0, help="spaces before each printed line")
     parser.add_argument("--no-library", action="store_true", help="warm the cache only; build no kernels' library")
     parser.add_argument("--library-workers", type=int, default=None, help="processes compiling the library (default 1)")
-    parser.add_argument("--build-library", action="store_true", help=argparse.SUPPRESS)  # the second pass
+    parser.add_argument(
+        "--build-library", action="store_true", help="only build the library (loads the kernels from a warm cache)"
+    )
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(arguments)
     if args.library_workers is not None and args.library_workers < 1:
