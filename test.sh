@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 source scripts/venv.sh
-ensure_venv --no-library
+export AFC_KERNEL_LIBRARY=0  # no kernels' library: see scripts/venv.sh
+ensure_venv
 echo "ruff check ..."
 "$VENV/bin/ruff" check src tests benchmarks
 exec "$VENV/bin/python" -m pytest "$@"

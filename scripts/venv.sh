@@ -39,11 +39,12 @@ ensure_venv() {
     echo "  $VENV is ready ($((SECONDS - started)) s)" >&2
   fi
   # The kernels' cache is per state of the sources: warm it after an install and after any edit.
-  # ./run.sh also builds the kernels' library (runs then start without numba: about 3 minutes more);
-  # ./test.sh passes --no-library (its runs load the kernels from numba's cache, and the suite
-  # builds small libraries of its own to test the library's rules).
+  # ./run.sh also builds the kernels' library (runs then start without numba: 1.5-3 minutes more),
+  # unless AFC_KERNEL_LIBRARY=0: ./test.sh sets it for itself and for the ./run.sh its tests start
+  # (their runs load the kernels from numba's cache; the suite builds small libraries of its own
+  # to test the library's rules).
   local warm_flags="" folder
-  [ "${1:-}" = "--no-library" ] && warm_flags="--no-library"
+  [ "${AFC_KERNEL_LIBRARY:-1}" = "0" ] && warm_flags="--no-library"
   if ! "$VENV/bin/python" -m adaptive_force_control.kernel_cache --is-warm; then
     started=$SECONDS
     echo "compiling the core's kernels, once per state of the sources (2-5 minutes) ..." >&2
