@@ -4,7 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 source scripts/venv.sh
-export AFC_KERNEL_LIBRARY=0  # no kernels' library: see scripts/venv.sh
 ensure_venv
 echo "ruff check ..."
 "$VENV/bin/ruff" check src tests benchmarks

@@ -144,3 +144,20 @@ def test_a_library_of_no_kernels_means_numba_and_is_not_an_error(tmp_path: Path)
     (folder / kernel_cache.LIBRARY_MANIFEST).write_text(json.dumps({"digest": compiled.SOURCES_DIGEST, "kernels": {}}))
     result = run(PROGRAM, tmp_path)
     assert not json.loads(result.stdout)["ahead"] and "does not load" not in result.stderr
+
+
+def test_the_install_step_built_the_library_of_these_sources_and_runs_use_it():
+    """./test.sh warmed the cache and built the library (a C compiler is there): a run imports it, not numba."""
+    manifest = json.loads((kernel_cache.library_directory() / kernel_cache.LIBRARY_MANIFEST).read_text())
+    assert manifest["digest"] == compiled.SOURCES_DIGEST
+    assert "adaptive_force_control.control.step_kernels:controller_step" in manifest["kernels"]
+    code = (
+        "import sys\nfrom adaptive_force_control import compiled\n"
+        "from adaptive_force_control.configuration.scenario import load_scenario, override_scenario\n"
+        "from adaptive_force_control.runners.experiment import run\n"
+        "run(override_scenario(load_scenario('config/scenarios/baseline.yaml'), {'experiment': {'duration': 0.05}}))\n"
+        "print(compiled.AHEAD_OF_TIME, 'numba' in sys.modules)\n"
+    )
+    env = {key: value for key, value in os.environ.items() if key != "AFC_KERNELS"}
+    printed = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert printed.split() == ["True", "False"]
