@@ -23,6 +23,7 @@ import numpy as np
 from adaptive_force_control.compiled import kernel
 from adaptive_force_control.models.model_kernels import model_tool_rotation
 from adaptive_force_control.models.robot_model import RobotModel
+from adaptive_force_control.small_linalg import matmul, matvec, matvec_transposed
 
 
 @kernel
@@ -40,43 +41,22 @@ def mounting_rotation(angle: float, dimension: int) -> np.ndarray:
 @kernel
 def sensor_rotation_of(tool_rotation: np.ndarray, mounting_angle: float) -> np.ndarray:
     """R_sensor = R_tool R_z(mounting_angle): the sensor frame's orientation in the task frame."""
-    d = tool_rotation.shape[0]
-    mounting = mounting_rotation(mounting_angle, d)
-    rotation = np.zeros((d, d))
-    for i in range(d):
-        for j in range(d):
-            total = 0.0
-            for p in range(d):
-                total += tool_rotation[i, p] * mounting[p, j]
-            rotation[i, j] = total
-    return rotation
+    return matmul(tool_rotation, mounting_rotation(mounting_angle, tool_rotation.shape[0]))
 
 
 @kernel
 def reading_of(tool_rotation: np.ndarray, mounting_angle: float, contact_force: np.ndarray) -> np.ndarray:
     """-R_sensor^T F: what the sensor reads for the contact force F (its first d entries, the force part)."""
     rotation = sensor_rotation_of(tool_rotation, mounting_angle)
-    d = rotation.shape[0]
-    reading = np.zeros(d)
-    for j in range(d):
-        total = 0.0
-        for i in range(d):
-            total += rotation[i, j] * contact_force[i]
-        reading[j] = -total
-    return reading
+    return -matvec_transposed(rotation, contact_force[: rotation.shape[0]])
 
 
 @kernel
 def force_of(tool_rotation: np.ndarray, mounting_angle: float, reading: np.ndarray, dof: int) -> np.ndarray:
     """F of (3) from a reading, -R_sensor reading, zero in the orientation entries (``dof`` entries in all)."""
     rotation = sensor_rotation_of(tool_rotation, mounting_angle)
-    d = rotation.shape[0]
     contact_force = np.zeros(dof)
-    for i in range(d):
-        total = 0.0
-        for j in range(d):
-            total += rotation[i, j] * reading[j]
-        contact_force[i] = -total
+    contact_force[: rotation.shape[0]] = -matvec(rotation, reading)
     return contact_force
 
 
