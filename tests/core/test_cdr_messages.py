@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from adaptive_force_control_ros.bags.cdr_messages import CdrError, decoder
+from adaptive_force_control_ros.bags.cdr_messages import CdrError, clock_ns, decoder
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types
@@ -64,6 +64,10 @@ def trajectory(widths: list[int], alternate: bool = True) -> Any:
 
 
 CASES = {
+    "clock": (
+        "rosgraph_msgs/msg/Clock",
+        T["rosgraph_msgs/msg/Clock"](clock=T["builtin_interfaces/msg/Time"](sec=-2, nanosec=5)),
+    ),
     "joint state": ("sensor_msgs/msg/JointState", joint_state(["joint1", "joint2"], [0.7, -0.9], [0.1, 0.2], [])),
     "odd names": ("sensor_msgs/msg/JointState", joint_state(["a", "bcd", "éèà", ""], [1, 2, 3, 4], [], [5, 6, 7, 8])),
     "empty state": ("sensor_msgs/msg/JointState", joint_state([], [], [], [])),
@@ -102,6 +106,19 @@ def test_the_reader_gives_every_field_rosbags_decodes(case: str) -> None:
     assert_same(read, STORE.deserialize_cdr(data, type_name), type_name)
 
 
+def test_the_clock_time_in_ns_is_the_messages_seconds_and_nanoseconds() -> None:
+    time = T["builtin_interfaces/msg/Time"]
+    for sec, nanosec in ((0, 0), (12, 345_678_901), (2**31 - 1, 999_999_999)):
+        data = bytes(
+            STORE.serialize_cdr(
+                T["rosgraph_msgs/msg/Clock"](clock=time(sec=sec, nanosec=nanosec)), "rosgraph_msgs/msg/Clock"
+            )
+        )
+        assert clock_ns(data) == sec * 10**9 + nanosec
+    with pytest.raises(CdrError, match="Clock"):
+        clock_ns(data[:9])
+
+
 def test_a_repeated_name_sequence_is_read_again_when_its_bytes_change() -> None:
     """The names read last are reused only for equal bytes: a changed name in the same place is read."""
     read = decoder("sensor_msgs/msg/JointState")
@@ -110,7 +127,7 @@ def test_a_repeated_name_sequence_is_read_again_when_its_bytes_change() -> None:
     assert [read(data).name for data in (first, second, first)] == [("q1", "q2"), ("q1", "q3"), ("q1", "q2")]
 
 
-@pytest.mark.parametrize("case", ["joint state", "wrench", "trajectory"])
+@pytest.mark.parametrize("case", ["clock", "joint state", "wrench", "trajectory"])
 def test_bytes_cut_short_or_big_endian_are_refused_naming_the_type(case: str) -> None:
     type_name, message = CASES[case]
     data = bytes(STORE.serialize_cdr(message, type_name))

@@ -28,8 +28,10 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2.metadata import parse_qos
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -96,10 +98,10 @@ def publisher_node(domain: int) -> Iterator[Node]:
         rclpy.shutdown(context=context)
 
 
-def wait_for_subscriber(publisher: Publisher) -> None:
-    """Wait until the recorder's subscription has matched ``publisher``."""
+def wait_for_subscriber(publisher: Publisher, subscriptions: int = 1) -> None:
+    """Wait until the recorder's ``subscriptions`` have matched ``publisher``."""
     poll_until(
-        lambda: publisher.get_subscription_count() >= 1,
+        lambda: publisher.get_subscription_count() >= subscriptions,
         f"the recorder to subscribe to {publisher.topic_name}",
         MATCH_TIMEOUT,
         period=0.02,
@@ -200,6 +202,51 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, domain_id: int) ->
     print(f"recorder SIGKILL: kept {len(values)} of {published} messages, newest {lost_seconds:.3f} s before the kill")
     assert published - len(values) <= rate_hz * 1.0
     assert lost_seconds < 1.0
+
+
+def test_in_sim_time_the_log_time_is_the_newest_recorded_clock(tmp_path: Path, domain_id: int) -> None:
+    """With use_sim_time a message is logged at the time of the /clock recorded just before it, also when the
+    recorder falls behind: the log times follow the order in which the recorder took the messages.
+
+    The recorder is stopped (SIGSTOP) while /clock k and a message k go out for k = 1..N, then let go.
+    rclpy's own sim clock keeps only the newest /clock, so the log times would all be N's.
+    """
+    output = tmp_path / "sim_time.mcap"
+    period_ns, count = 5_000_000, 100
+    with (
+        running_recorder(domain_id, output, tmp_path / "recorder.log", "use_sim_time:=true") as recorder,
+        publisher_node(domain_id) as node,
+    ):
+        clock = node.create_publisher(Clock, "/clock", QoSProfile(depth=2 * count))
+        text = node.create_publisher(String, "/after_clock", QoSProfile(depth=2 * count))
+        wait_for_subscriber(clock, 2)  # rclpy's sim clock and the recording
+        wait_for_subscriber(text)
+        recorder.send_signal(signal.SIGSTOP)
+        try:
+            for index in range(1, count + 1):
+                clock.publish(Clock(clock=Time(nanoseconds=index * period_ns).to_msg()))
+                text.publish(String(data=str(index)))
+        finally:
+            recorder.send_signal(signal.SIGCONT)
+        expected = {"/clock": count, "/after_clock": count}
+        poll_until(
+            lambda: recorded_counts(output).items() >= expected.items(), "all messages in the file", MATCH_TIMEOUT
+        )
+        recorder.send_signal(signal.SIGINT)
+        assert recorder.wait(timeout=15) == 0
+    read_topics(output, set(expected))  # both readers decode every message
+    newest_clock, clocks, logged = None, [], []
+    with output.open("rb") as stream:
+        for _, channel, message in make_reader(stream).iter_messages(topics=list(expected), log_time_order=False):
+            if channel.topic == "/clock":
+                sec, nanosec = struct.unpack_from("<iI", message.data, 4)
+                newest_clock = sec * 10**9 + nanosec
+                clocks.append((message.log_time, newest_clock))
+            else:
+                logged.append((message.log_time, newest_clock))
+    assert clocks == [(index * period_ns, index * period_ns) for index in range(1, count + 1)]
+    assert len(logged) == count
+    assert all(log_time == newest for log_time, newest in logged if newest is not None), logged
 
 
 def parameters_so_far(path: Path) -> dict[str, dict[str, Any]]:

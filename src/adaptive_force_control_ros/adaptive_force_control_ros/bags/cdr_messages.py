@@ -1,12 +1,13 @@
 """Messages decoded from a bag's CDR bytes without ROS: a hand-written reader for the loop's types.
 
 The offline tools decode tens of thousands of sensor_msgs/JointState, geometry_msgs/WrenchStamped
-and trajectory_msgs/JointTrajectory messages. Generic decoders cost 15-40 µs for each here
-(rclpy's ``deserialize_message``, whose message classes check every field they are given, as
-much as mcap_ros2's, generated from the schema); these readers unpack the fields with ``struct``
-in a few µs and give NamedTuples with the messages' field names (arrays as tuples), which the
-conversions of ``interface.message_values`` read as they read rclpy's messages. Any other type
-is decoded by mcap_ros2's decoder generated from the bag's ``ros2msg`` schema.
+and trajectory_msgs/JointTrajectory messages, and the recorder the time of each rosgraph_msgs/Clock.
+Generic decoders cost 15-40 µs for each here (rclpy's ``deserialize_message``, whose message
+classes check every field they are given, as much as mcap_ros2's, generated from the schema);
+these readers unpack the fields with ``struct`` in a few µs and give NamedTuples with the
+messages' field names (arrays as tuples), which the conversions of ``interface.message_values``
+read as they read rclpy's messages. Any other type is decoded by mcap_ros2's decoder generated
+from the bag's ``ros2msg`` schema.
 
 CDR as ROS 2 writes it (XCDR1, little endian): a 4-byte encapsulation header, then the fields
 in order, each aligned to its size counted from the end of that header; a string is a uint32
@@ -48,6 +49,10 @@ class Time(NamedTuple):
 class Header(NamedTuple):
     stamp: Time
     frame_id: str
+
+
+class Clock(NamedTuple):
+    clock: Time
 
 
 class JointState(NamedTuple):
@@ -142,6 +147,22 @@ def _header(data: bytes) -> tuple[Header, int]:
     return Header(stamp, frame_id), at
 
 
+def clock(data: bytes, kept: Strings) -> Clock:
+    """A rosgraph_msgs/msg/Clock."""
+    if data[:2] != CDR_LE:
+        raise CdrError(f"encapsulation {data[:4].hex()} is not little-endian CDR (000100..)")
+    return Clock(Time(*_TIME.unpack_from(data, 4)))
+
+
+def clock_ns(data: bytes) -> int:
+    """The time a rosgraph_msgs/msg/Clock's bytes carry, in ns; CdrError if they are no Clock."""
+    try:
+        time = clock(data, {}).clock
+    except struct.error as error:
+        raise CdrError(f"not a valid CDR rosgraph_msgs/msg/Clock ({len(data)} bytes): {error}") from None
+    return time.sec * 1_000_000_000 + time.nanosec
+
+
 def joint_state(data: bytes, kept: Strings) -> JointState:
     """A sensor_msgs/msg/JointState."""
     header, at = _header(data)
@@ -231,6 +252,7 @@ def joint_trajectory(data: bytes, kept: Strings) -> JointTrajectory:
 
 #: the types read by hand, by their ``pkg/msg/Type`` name: read(data, the decoder's kept strings)
 READERS: dict[str, Callable[[bytes, Strings], Any]] = {
+    "rosgraph_msgs/msg/Clock": clock,
     "sensor_msgs/msg/JointState": joint_state,
     "geometry_msgs/msg/WrenchStamped": wrench_stamped,
     "trajectory_msgs/msg/JointTrajectory": joint_trajectory,

@@ -18,7 +18,12 @@ to its publishers (reliable only if all are, transient_local only if all are; ke
 10000, see SUBSCRIPTION_DEPTH), a ``ros2msg`` schema with the full
 message definition and a ``cdr`` channel whose ``offered_qos_profiles`` metadata holds the
 publishers' QoS in rosbag2's (Jazzy, metadata version 9) YAML form. A message's log and
-publish time are this node's clock at reception (sim time with ``use_sim_time:=true``).
+publish time are this node's clock at reception. In sim time (``use_sim_time:=true``) that is
+the newest /clock message this recorder has recorded, so that the log times follow the order in
+which the messages came: rclpy's own sim clock keeps only the newest /clock (a depth-1 best-effort
+subscription), and on a loaded machine it ran up to 60 ms ahead of the messages still queued for
+the recorder, which then bunched and jumped in the bag (and a re-run fed those log times as its
+clock saw stale states the controller never saw).
 """
 
 from __future__ import annotations
@@ -45,12 +50,16 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from adaptive_force_control.configuration.parameters import ConfigError, Spec, validate_section
 from adaptive_force_control_ros.bags.bag_parameters import PARAMETERS_RECORD, parameters_metadata
+from adaptive_force_control_ros.bags.cdr_messages import CdrError
+from adaptive_force_control_ros.bags.cdr_messages import clock_ns as clock_message_ns
 from adaptive_force_control_ros.bags.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
 from adaptive_force_control_ros.bags.message_definitions import MessageDefinitionNotFound, full_message_definition
 from adaptive_force_control_ros.nodes.node_runtime import clock_ns, run_node
 from adaptive_force_control_ros.nodes.ros_parameters import declare
 
 NODE_NAME = "recorder"
+CLOCK_TOPIC = "/clock"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 #: messages a topic's subscription holds while the callbacks catch up: the callback takes the bytes
 #: and stores them (a few µs), but a replay at 10x real time sends ~2000 messages/s per topic and on a
 #: busy 2-core machine the recorder fell more than 1000 behind (a replay at 13.6x lost 40 % of them
@@ -162,6 +171,8 @@ class RecorderNode(Node):
         self._queries: dict[str, ParameterQuery] = {}
         self._asked: set[str] = {self.get_fully_qualified_name()}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._recorded_clock_ns: int | None = None
         self._closed = False
         try:
             self._writer = CheckpointingMcapWriter(
@@ -229,7 +240,10 @@ class RecorderNode(Node):
             "topic_type_hash": str(publishers[0].topic_type_hash),
         }
         channel_id = self._writer.register_channel(topic, "cdr", self._schema_ids[type_name], metadata)
-        subscription = self.create_subscription(msg_type, topic, partial(self._record, channel_id), qos, raw=True)
+        record = (
+            self._record_clock if self._sim_time and (topic, type_name) == (CLOCK_TOPIC, CLOCK_TYPE) else self._record
+        )
+        subscription = self.create_subscription(msg_type, topic, partial(record, channel_id), qos, raw=True)
         self._topics[topic] = RecordedTopic(topic, type_name, channel_id, subscription)
         self.get_logger().info(
             f"recording {topic} [{type_name}] ({qos.reliability.short_key}, {qos.durability.short_key})"
@@ -303,8 +317,17 @@ class RecorderNode(Node):
         self._queries.pop(query.node, None)
 
     def _record(self, channel_id: int, data: bytes) -> None:
-        """Store one serialized message, stamped with this node's clock."""
-        self._writer.add_message(channel_id, clock_ns(self.get_clock()), data)
+        """Store one serialized message, stamped with this node's clock (in sim time the newest recorded /clock)."""
+        now = self._recorded_clock_ns
+        self._writer.add_message(channel_id, clock_ns(self.get_clock()) if now is None else now, data)
+
+    def _record_clock(self, channel_id: int, data: bytes) -> None:
+        """Store a /clock message in sim time: the time it carries is the log time from then on."""
+        try:
+            self._recorded_clock_ns = clock_message_ns(data)
+        except CdrError as error:
+            self.get_logger().warning(f"{CLOCK_TOPIC}: {error}; the log time stays at the last good one")
+        self._record(channel_id, data)
 
     def close(self) -> None:
         """Write the open chunk, finish the file and log the per-topic message counts (idempotent)."""
