@@ -51,7 +51,8 @@ Process layout (the nodes, topics, parameters and bag are the same in each):
                        scenario's plant_sim driver.wrench_rate, 500)
   --no-realtime-process  with --realtime or --free-running: the controller without its real-time
                        process options (by default on there: SCHED_FIFO 80, locked memory, the
-                       collector between samples, the loop on its own thread; docs/realtime.md)
+                       collector between samples, the loop on its own thread; docs/realtime.md),
+                       and the simulator without its SCHED_FIFO 70 (driver.priority)
   --composed           the composed layout (also with --free-running)
   --recorder-in-process  with the composed layout: the recorder in the composed process too
   --separate           one process per node (also in lockstep and real-time mode)
@@ -285,6 +286,9 @@ trajectory_params=(required_subscribers:=2 "start_delay:=$settle")
 stop_time="$("$PY" -c "print($planned + $settle)")"
 plant_params=("mode:=$mode" "stop_time:=$stop_time")
 [ "$mode" != lockstep ] && plant_params+=(driver.command_timeout:=0.1)
+# ... and the simulated robot runs as a robot's own controller does, at SCHED_FIFO (below the
+# controller's 80), so that the other work on this machine does not delay its states either.
+[ "$mode" != lockstep ] && $realtime_process && plant_params+=(driver.priority:=70)
 [ -n "$jitter" ] && plant_params+=("driver.joint_state_jitter:=$jitter")
 $sim_clock && plant_params+=(driver.publish_clock:=true)
 if [ -n "$rate_sample_time" ]; then

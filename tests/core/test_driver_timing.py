@@ -67,6 +67,8 @@ def test_watchdog_holds_or_zeroes_after_the_timeout():
         ({"driver.joint_state_jitter": 0.0026}, r"plant_sim\.driver\.joint_state_jitter: .*joint_state_rate"),
         ({"driver.on_command_loss": "brake"}, r"plant_sim\.driver\.on_command_loss: must be one of"),
         ({"driver.physics_rate": 1000}, r"plant_sim\.driver\.physics_rate: expected a float"),
+        ({"driver.priority": 100}, r"plant_sim\.driver\.priority: SCHED_FIFO priorities are 1-99 \(0: off\), got 100"),
+        ({"driver.priority": -1}, r"plant_sim\.driver\.priority: "),
         ({"mode": "free_runing"}, r"plant_sim\.mode: must be one of \['lockstep', 'realtime', 'free_running'\]"),
     ],
 )

@@ -8,10 +8,11 @@ process is the other side of the robot interface: an rclpy node that reads /join
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from adaptive_force_control.configuration.plant_builders import build_plant
 from adaptive_force_control.configuration.robot_builders import build_model, build_surface
 from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.control.task_space import task_kinematics
+from support.realtime_rights import without_realtime_rights
 from support.ros_probe import ProbeNode
 from support.ros_processes import ROOT, isolated_env, start_module, stop
 
@@ -87,9 +89,10 @@ def stamp_ns(stamp) -> int:
 
 @contextmanager
 def free_running_plant(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *overrides: str
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *overrides: str, preexec: Callable[[], None] | None = None
 ) -> Iterator[tuple[subprocess.Popen, Probe, Path]]:
-    """The simulator in free_running mode and a probe on its domain; both shut down on the way out."""
+    """The simulator in free_running mode and a probe on its domain; both shut down on the way out
+    (``preexec``: run in the simulator's process before exec)."""
     env = isolated_env()
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     log = tmp_path / "plant_sim.log"
@@ -98,7 +101,7 @@ def free_running_plant(
     arguments += ["-p", f"stats_output:={tmp_path / 'stats.json'}", "-p", "driver.physics_rate:=1000.0"]
     for override in overrides:
         arguments += ["-p", override]
-    plant = start_module("adaptive_force_control_ros.nodes.plant_sim_node", arguments, env, log)
+    plant = start_module("adaptive_force_control_ros.nodes.plant_sim_node", arguments, env, log, preexec)
     probe = None
     try:
         probe = Probe(int(env["ROS_DOMAIN_ID"]))
@@ -292,6 +295,34 @@ def test_malformed_commands_are_refused_and_the_robot_goes_on(tmp_path, monkeypa
     stats = json.loads((tmp_path / "stats.json").read_text())
     assert stats["commands_rejected"] == 4 and stats["commands"] == len(probe.sent)
     assert stats["commands_refused.size"] == 2 and stats["commands_refused.non_finite"] == 2
+
+
+def thread_policies(pid: int) -> set[tuple[int, int]]:
+    """(policy, priority) of every thread of process ``pid``, as the OS reports them from outside it."""
+    tids = [int(tid) for tid in os.listdir(f"/proc/{pid}/task")]
+    return {(os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority) for tid in tids}
+
+
+@pytest.mark.parametrize("rights", ["granted", "refused"])
+def test_driver_priority_runs_every_thread_at_sched_fifo_or_warns_naming_the_limit(tmp_path, monkeypatch, rights):
+    """driver.priority: from t = 0 every thread of the simulator at SCHED_FIFO 20; without the right to,
+    one warning naming RLIMIT_RTPRIO, and the robot streams on at normal priority."""
+    preexec = without_realtime_rights if rights == "refused" else None
+    overrides = ("stop_time:=1.0", "driver.priority:=20")
+    with free_running_plant(tmp_path, monkeypatch, *overrides, preexec=preexec) as (plant, probe, log):
+        policies = thread_policies(plant.pid)
+        probe.spin_until(lambda: plant.poll() is not None, "the end of the run")
+        assert plant.returncode == 0, log.read_text()
+    lines = [line for line in log.read_text().splitlines() if "driver.priority: " in line]
+    assert len(lines) == 1, log.read_text()
+    if rights == "granted":
+        assert policies == {(os.SCHED_FIFO, 20)}
+        assert lines[0].startswith("[INFO]") and "SCHED_FIFO priority 20, every thread" in lines[0]
+    else:
+        assert policies == {(os.SCHED_OTHER, 0)}
+        assert lines[0].startswith("[WARN]") and "SCHED_FIFO priority 20 refused" in lines[0]
+        assert "RLIMIT_RTPRIO is 0" in lines[0] and "the simulator runs at normal priority" in lines[0]
+    assert len(probe.states) > 150  # about 1 s of 200 Hz states, either way
 
 
 def test_bad_driver_parameter_ends_the_node_naming_the_key(tmp_path):

@@ -9,9 +9,7 @@ on the machine's timing.
 
 from __future__ import annotations
 
-import ctypes
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -24,6 +22,7 @@ from std_srvs.srv import SetBool
 
 from support.paths import BASELINE, ROOT
 from support.polling import poll_until
+from support.realtime_rights import without_realtime_rights
 from support.ros_probe import ProbeNode
 from support.ros_processes import isolated_env, start_module, stop
 
@@ -37,8 +36,6 @@ ALL_ON = [
     *("-p", "realtime.idle_gc:=true"),
     *("-p", "realtime.loop_thread:=true"),
 ]
-#: Linux's capability numbers and prctl's PR_CAPBSET_DROP
-CAP_IPC_LOCK, CAP_SYS_NICE, PR_CAPBSET_DROP = 14, 23, 24
 
 
 class DiagnosticsProbe(ProbeNode):
@@ -151,17 +148,6 @@ def test_by_default_no_option_is_on_and_the_collector_runs_where_it_will(tmp_pat
     assert values["gc.enabled"] == "True" and values["gc.idle_collections"] == "0"
     assert int(values["gc.collections_in_step"]) + int(values["gc.collections_between_steps"]) > 0  # CPython's
     assert check_histograms(values) > 300
-
-
-def without_realtime_rights() -> None:
-    """In the child before exec: no CAP_SYS_NICE nor CAP_IPC_LOCK (dropped from the bounding set, so
-    that root loses them at exec), no real-time priority, 64 kB of locked memory."""
-    libc = ctypes.CDLL(None, use_errno=True)
-    for capability in (CAP_SYS_NICE, CAP_IPC_LOCK):
-        if libc.prctl(PR_CAPBSET_DROP, capability, 0, 0, 0) != 0:
-            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
-    resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
-    resource.setrlimit(resource.RLIMIT_MEMLOCK, (65536, 65536))
 
 
 def test_refused_options_are_warnings_naming_the_limit_and_the_loop_runs_on(tmp_path):

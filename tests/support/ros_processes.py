@@ -5,6 +5,7 @@ import random
 import signal
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from support.paths import ROOT
@@ -40,11 +41,18 @@ def isolated_env(**extra: str) -> dict[str, str]:
     return env
 
 
-def start_module(module: str, args: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    """python -m MODULE ARGS, output to ``log``."""
+def start_module(
+    module: str, args: list[str], env: dict[str, str], log: Path, preexec: Callable[[], None] | None = None
+) -> subprocess.Popen:
+    """python -m MODULE ARGS, output to ``log`` (``preexec``: run in the child before exec)."""
     handle = log.open("w")
     return subprocess.Popen(
-        [sys.executable, "-m", module, *args], env=env, stdout=handle, stderr=subprocess.STDOUT, cwd=ROOT
+        [sys.executable, "-m", module, *args],
+        env=env,
+        stdout=handle,
+        stderr=subprocess.STDOUT,
+        cwd=ROOT,
+        preexec_fn=preexec,
     )
 
 

@@ -7,6 +7,7 @@ from typing import Any
 
 from adaptive_force_control.configuration.checks import check_lengths
 from adaptive_force_control.configuration.parameters import ConfigError, Spec
+from adaptive_force_control.configuration.realtime_schema import MAX_FIFO_PRIORITY
 from adaptive_force_control.configuration.robot_builders import PARAMETER_SOURCES, PLANT_ENGINES
 from adaptive_force_control.configuration.shared_schema import PAPER_MOTION, SHARED_SCHEMA
 from adaptive_force_control.models.robot_model import ELBOW_BRANCHES, RobotModel
@@ -116,6 +117,14 @@ PLANT_SCHEMA: dict[str, Spec] = {
         doc="free_running: change of the simulator's scheduling niceness (negative: first on the CPU, as a "
         "robot's own controller would be; needs the right to, else it runs as it is and says so)",
     ),
+    "driver.priority": Spec(
+        "int",
+        0,
+        minimum=0,
+        doc="realtime, free_running: SCHED_FIFO priority of the simulator's threads from t = 0, as a robot's "
+        "own controller runs (ros2_control's loop: 50); 0: off (driver.nice applies); refused: a warning "
+        "naming the limit, and it runs as it is",
+    ),
     "driver.publish_clock": Spec(
         "bool", False, doc="free_running: publish /clock and stamp in sim time; false: no /clock, system-time stamps"
     ),
@@ -156,6 +165,11 @@ def check_plant(node: str, params: dict[str, Any], model: RobotModel, surface: C
     )
     if params["elbow"] == "seed":
         check_lengths(node, params, {"initial_joint_guess": n})
+    if params["driver.priority"] > MAX_FIFO_PRIORITY:
+        raise ConfigError(
+            f"{node}.driver.priority: SCHED_FIFO priorities are 1-{MAX_FIFO_PRIORITY} (0: off), "
+            f"got {params['driver.priority']}"
+        )
     if params["engine"] == "mujoco" and (params["robot.model"] != "urdf" or params["surface.type"] != "plane"):
         raise ConfigError(
             f"{node}.engine: mujoco simulates a URDF robot on a plane (robot.model urdf, "

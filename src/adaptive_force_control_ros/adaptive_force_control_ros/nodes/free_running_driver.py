@@ -12,7 +12,6 @@ rules; this module publishes, logs and keeps the figures of ``stats_output``.
 from __future__ import annotations
 
 import json
-import os
 import time
 from array import array
 from pathlib import Path
@@ -32,6 +31,7 @@ from adaptive_force_control_ros.nodes.simulator_driver import (
     CommandChecks,
     SensorOutputs,
     command_loss,
+    raise_priority,
     spread_figures,
 )
 
@@ -113,7 +113,7 @@ class FreeRunningDriver:
             return
         self.ready_timer.cancel()
         self.logger.info("graph ready: starting at t = 0")
-        self.raise_priority()
+        raise_priority(self.node, self.params)
         self.running = True
         self.cpu_start = time.process_time()
         # The timer fires at its creation time plus whole periods, never before: with the ticks'
@@ -125,18 +125,6 @@ class FreeRunningDriver:
         if self.params["sensing.tare_at_start"]:
             self.logger.info(f"sensing.tare_at_start: {self.sensors.tare()}")
         self.publish(self.simulator.start(self.run_started_wall, epoch_ns))
-
-    def raise_priority(self) -> None:
-        """driver.nice: a real robot's control loop has a computer of its own; this one gets the CPU first."""
-        change = self.params["driver.nice"]
-        if change == 0:
-            return
-        try:
-            niceness = os.nice(change)
-        except OSError as error:
-            self.logger.warning(f"could not change the driver's niceness by {change} ({error}): it runs as it is")
-            return
-        self.logger.info(f"driver niceness {niceness} (driver.nice = {change})")
 
     # ----------------------------------------------------------------------- the loop
     def on_command(self, msg: messages.Float64MultiArray) -> None:

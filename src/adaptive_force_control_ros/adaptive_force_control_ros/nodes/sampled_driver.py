@@ -28,6 +28,7 @@ from adaptive_force_control_ros.nodes.simulator_driver import (
     CommandChecks,
     SensorOutputs,
     command_loss,
+    raise_priority,
     spread_figures,
 )
 
@@ -94,6 +95,8 @@ class SampledDriver:
             "graph ready: starting at t = 0"
             + ("" if self.simulator.lockstep else " on the wall clock (brakes on until the first command)")
         )
+        if not self.simulator.lockstep:
+            raise_priority(self.node, self.params)
         if self.params["sensing.tare_at_start"]:
             self.logger.info(f"sensing.tare_at_start: {self.sensors.tare()}")
         self.handle(self.simulator.start(), "the first reading is late or lost")

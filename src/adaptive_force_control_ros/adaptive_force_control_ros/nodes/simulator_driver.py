@@ -8,6 +8,7 @@ timers on the node it is given, and publishes what the core hands out. The node 
 
 from __future__ import annotations
 
+import os
 from typing import Protocol
 
 import numpy as np
@@ -19,6 +20,7 @@ from adaptive_force_control.simulation.sensors import SensorSample, SimulatedSen
 from adaptive_force_control_ros.interface import messages, topic_names
 from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
 from adaptive_force_control_ros.nodes.node_runtime import StoppableNode
+from adaptive_force_control_ros.nodes.realtime_process import set_fifo
 
 #: exit status of a run the simulated plant ended early (contact lost, workspace, singularity)
 PLANT_STOPPED = 3
@@ -100,6 +102,28 @@ class CommandChecks:
                     "the plant goes on with what it applied"
                 )
             return None
+
+
+def raise_priority(node: StoppableNode, params: dict) -> None:
+    """At t = 0 on the wall clock: driver.priority (SCHED_FIFO, every thread), else driver.nice in
+    free_running; a refusal is a warning and the simulator runs as it is."""
+    logger = node.get_logger()
+    if params["driver.priority"] > 0:
+        outcome = set_fifo(params["driver.priority"])
+        if outcome.state == "refused":
+            logger.warning(f"driver.priority: {outcome.detail.replace('the loop runs', 'the simulator runs')}")
+        else:
+            logger.info(f"driver.priority: {outcome.detail}")
+        return
+    change = params["driver.nice"] if params["mode"] == "free_running" else 0
+    if change == 0:
+        return
+    try:
+        niceness = os.nice(change)
+    except OSError as error:
+        logger.warning(f"could not change the driver's niceness by {change} ({error}): it runs as it is")
+        return
+    logger.info(f"driver niceness {niceness} (driver.nice = {change})")
 
 
 def command_loss(params: dict, watchdog: CommandWatchdog, torque: np.ndarray) -> str:
