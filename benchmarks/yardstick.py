@@ -16,8 +16,15 @@ from pathlib import Path
 
 
 def tree_env(tree: Path) -> dict[str, str]:
-    """This process's environment with ``tree``'s sources first on the path (output unbuffered)."""
+    """This process's environment with ``tree``'s sources first on the path (output unbuffered); SystemExit
+    naming the folder if ``tree`` holds no such sources (the run would silently time this tree instead)."""
     sources = [tree / "src" / "adaptive_force_control", tree / "src" / "adaptive_force_control_ros"]
+    missing = [str(path) for path in sources if not (path / path.name).is_dir()]
+    if missing:
+        raise SystemExit(
+            f"{tree}: not a checkout of this project (no {', '.join(missing)}); make one with "
+            "`git worktree add --detach /tmp/yardstick 7e93cc3`"
+        )
     return {**os.environ, "PYTHONPATH": ":".join(str(path) for path in sources), "PYTHONUNBUFFERED": "1"}
 
 
