@@ -234,13 +234,17 @@ def test_a_dying_node_fails_the_run_loudly_and_the_killed_recorder_leaves_a_read
     assert "error: node recorder exited with status" in stderr
     with AnyReader([out / "run.mcap"]) as reader:
         stamps = [
-            reader.deserialize(raw, c.msgtype).header.stamp
+            stamp.sec * 1_000_000_000 + stamp.nanosec
             for c, _, raw in reader.messages()
             if c.topic == "/joint_states"
+            for stamp in [reader.deserialize(raw, c.msgtype).header.stamp]
         ]
-    last = max(s.sec + s.nanosec * 1e-9 for s in stamps)
-    assert killed_at - 1.2 < last <= killed_at + 0.2
-    assert len(stamps) == round(last / 0.005) + 1  # nothing missing before the loss
+    last = max(stamps)
+    assert killed_at - 1.2 < last * 1e-9 <= killed_at + 0.2
+    # nothing missing before the loss: every sample once, but sample 0, which the brakes-on wait offers
+    # again every 0.1 s until the first command comes (on a loaded machine that can take a few tenths)
+    assert sorted(set(stamps)) == [k * 5_000_000 for k in range(round(last / 5_000_000) + 1)]
+    assert len(stamps) - len(set(stamps)) == stamps.count(0) - 1
 
 
 def test_duration_option_reaches_every_node(tmp_path):
