@@ -142,6 +142,53 @@ def test_free_running_driver_is_tracked_close_to_lockstep(tmp_path, lockstep_met
     assert "/diagnostics" in topics
 
 
+#: real robots' rates (issue 17): a Franka streams its states at 1 kHz, a UR e-Series at 500 Hz
+ROBOT_RATES = {
+    "scara-1kHz": (BASELINE, ("--state-rate", "1000")),
+    "ur5-mujoco-500Hz": (
+        ROOT / "config" / "scenarios" / "ur5_table.yaml",
+        ("--engine", "mujoco", "--state-rate", "500"),
+    ),
+}
+#: |e_f| below this the whole run: the true normal force never reached 0 (|lambda_d| >= 10 N in both)
+CONTACT_FORCE_ERROR = 10.0
+
+
+@pytest.mark.realtime
+@pytest.mark.soak
+@pytest.mark.parametrize("case", ROBOT_RATES)
+def test_free_running_at_a_robots_state_rate_answers_and_keeps_contact(tmp_path, case):
+    """The rehearsal at a real robot's state rate (the wrench at its own 500 Hz): at least 99 % of the
+    states answered, the run completed and the contact kept throughout (issue 17's bounds; on the wall
+    clock, so a miss is a finding about the loop's margin, reported with the run's figures)."""
+    scenario, options = ROBOT_RATES[case]
+    out = tmp_path / "run"
+    result = run_free_running(out, "--scenario", str(scenario), *options)
+    assert result.returncode == 0, result.stdout + result.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    stats = json.loads((out / "plant_stats.json").read_text())
+    counts = metrics["topic_message_counts"]
+    answered = counts["/effort_controller/commands"] / counts["/joint_states"]
+    figures = (
+        f"{case}, {DURATION} s: {answered:.1%} of {counts['/joint_states']} states answered "
+        f"({stats['states_answered_before_next_fraction']:.1%} before the next one), stamp -> command p50 / p99 "
+        f"{stats['state_to_command_latency_median_s'] * 1e3:.2f} / {stats['state_to_command_latency_p99_s'] * 1e3:.2f}"
+        f" ms; {metrics['termination']}, true max |e_f| {metrics['true_max_e_f']:.2f} N; simulator "
+        f"{stats['cpu_time_s'] / stats['wall_time_s']:.2f} of a core"
+    )
+    print(figures)
+    missed = [
+        name
+        for name, held in (
+            ("answered >= 99 %", answered >= 0.99),
+            ("completed", metrics["termination"] == "completed" and metrics["diverged"] is False),
+            ("contact kept", metrics["true_max_e_f"] < CONTACT_FORCE_ERROR),
+        )
+        if not held
+    ]
+    assert not missed, f"missed: {', '.join(missed)}; {figures}"
+
+
 class DiagnosticsProbe(ProbeNode):
     """Listens in this test process to what an operator would watch: /diagnostics and the commands."""
 
