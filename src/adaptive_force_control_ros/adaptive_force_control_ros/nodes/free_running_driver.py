@@ -35,8 +35,8 @@ from adaptive_force_control_ros.nodes.simulator_driver import (
     spread_figures,
 )
 
-#: the ticks start this fraction of a tick before their timer (1 / margin)
-TIMER_PHASE_MARGIN = 10
+#: the ticks' origin this long before their timer's first period begins (ns)
+TIMER_PHASE_MARGIN_NS = 10_000
 
 
 class FreeRunningDriver:
@@ -117,11 +117,14 @@ class FreeRunningDriver:
         self.running = True
         self.cpu_start = time.process_time()
         # The timer fires at its creation time plus whole periods, never before: with the ticks'
-        # origin a little before that, each callback finds its tick just reached, so a sample is
-        # published at its tick rather than a period later.
-        self.node.create_timer(self.tick_ns * 1e-9, self.on_tick, clock=self.steady)
-        self.run_started_wall = time.monotonic_ns() - self.tick_ns // TIMER_PHASE_MARGIN
-        epoch_ns = 0 if self.clock_pub else time.time_ns() - self.tick_ns // TIMER_PHASE_MARGIN
+        # origin just before that (TIMER_PHASE_MARGIN_NS), each callback finds its tick just
+        # reached, so a sample is published at its tick rather than a period later, and its stamp
+        # is no earlier than it need be.
+        timer = self.node.create_timer(self.tick_ns * 1e-9, self.on_tick, clock=self.steady)
+        now_wall, now_system = time.monotonic_ns(), time.time_ns()
+        phase = timer.time_until_next_call() - self.tick_ns - TIMER_PHASE_MARGIN_NS
+        self.run_started_wall = now_wall + phase
+        epoch_ns = 0 if self.clock_pub else now_system + phase
         if self.params["sensing.tare_at_start"]:
             self.logger.info(f"sensing.tare_at_start: {self.sensors.tare()}")
         self.publish(self.simulator.start(self.run_started_wall, epoch_ns))
