@@ -45,6 +45,36 @@ def run_wall_clock(simulator, until_ms: int, every_ms: int = 2, commands=()) -> 
     return published
 
 
+def test_the_due_samples_first_then_the_next_one_ahead_gives_the_same_samples():
+    """tick(now, ahead=False) then tick(now), as the driver calls it: the same samples, in the same order,
+    as one call, with commands coming between ticks (also when the wall clock jumps several ticks)."""
+    commands = [(7.3, np.array([1.0, -2.0])), (31.0, np.array([-0.5, 0.25])), (64.9, np.array([2.0, 1.0]))]
+    one, _ = driver()
+    split, _ = driver()
+    walls = [2, 4, 6, 8, 14, 16, 17, 18, 30, 32, 34, 40, 41, 64, 66, 68, 70, 100]
+    samples = {"one": [one.start(0, EPOCH)], "split": [split.start(0, EPOCH)]}
+    early = 0
+    for now in walls:
+        for simulator in (one, split):
+            for arrival, torque in commands:
+                if now - 2 < arrival <= now or (now == walls[0] and arrival <= now):
+                    simulator.command(torque, round(arrival * MS))
+        samples["one"] += one.tick(now * MS).published
+        due = split.tick(now * MS, ahead=False)
+        ahead = split.tick(now * MS)
+        early += len(due.published)
+        samples["split"] += due.published + ahead.published
+    assert early > 0
+    assert [sample.tick for sample in samples["split"]] == [sample.tick for sample in samples["one"]]
+    for a, b in zip(samples["one"], samples["split"], strict=True):
+        assert a.sample.stamp_ns == b.sample.stamp_ns
+        assert (a.sample.state is None) == (b.sample.state is None)
+        assert (a.sample.wrench is None) == (b.sample.wrench is None)
+        assert np.array_equal(a.sample.measured.position, b.sample.measured.position)
+        assert np.array_equal(a.sample.measured.velocity, b.sample.measured.velocity)
+        assert np.array_equal(a.sample.measured.contact_force, b.sample.measured.contact_force)
+
+
 def test_each_sensor_samples_at_its_own_rate_stamped_with_its_tick():
     simulator, _ = driver()
     published = run_wall_clock(simulator, 1000)

@@ -98,17 +98,22 @@ class FreeRunningSimulator:
         """A valid command that arrived at ``wall_ns``: applied from the first plant sample at or after it."""
         self.pending_commands.append((wall_ns, torque))
 
-    def tick(self, wall_ns: int) -> FreeRunningStep:
+    def tick(self, wall_ns: int, ahead: bool = True) -> FreeRunningStep:
         """Integrate up to each sensor sample the wall clock has reached, and hand it out (in tick order).
-        A call with no sample due only takes the commands that have come."""
+        A call with no sample due only takes the commands that have come.
+
+        ``ahead``: also compute the next tick's sample now (held until due). A driver hands the due
+        samples out sooner with ``ahead=False`` and a second call at the same wall time: the same
+        samples as one call, in the same order."""
         step = FreeRunningStep()
         step.advanced, step.skipped = self.pacer.due(wall_ns)
         reached = self.pacer.tick
         while self.held and self.held[0].tick <= reached:
             step.published.append(self.held.popleft())
+        last = reached + 1 if ahead else reached
         while not self.held:
             event = min(self.state_schedule.next_tick, self.wrench_schedule.next_tick)
-            if event > reached + 1 or (self.stop_tick is not None and event > self.stop_tick):
+            if event > last or (self.stop_tick is not None and event > self.stop_tick):
                 break
             if not self._advance_to(event, step):
                 return step

@@ -20,7 +20,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 
 from adaptive_force_control.configuration.simulator_builders import build_free_running_simulator
-from adaptive_force_control.simulation.free_running_simulator import COMMAND_GRID, TickSample
+from adaptive_force_control.simulation.free_running_simulator import COMMAND_GRID, FreeRunningStep, TickSample
 from adaptive_force_control.simulation.sensors import true_task_values
 from adaptive_force_control_ros.interface import messages, topic_names
 from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
@@ -150,7 +150,17 @@ class FreeRunningDriver:
             return
         self.take_commands()
         now = time.monotonic_ns()
-        step = self.simulator.tick(now)
+        # the samples due first (most often computed at the tick before), then the next one ahead
+        due = self.simulator.tick(now, ahead=False)
+        if not self.handle(due) or not self.handle(self.simulator.tick(now)):
+            return
+        if self.keep_stats:
+            self.tick_walls.append(now)
+            self.tick_costs.append(time.monotonic_ns() - now)
+            self.tick_steps.append(due.advanced)
+
+    def handle(self, step: FreeRunningStep) -> bool:
+        """Say what the core did, publish what it handed out; False once the run has ended."""
         if step.skipped:
             self.note_skipped(step.skipped)
         for gap in step.resumed_after_ns:
@@ -161,14 +171,11 @@ class FreeRunningDriver:
             self.publish(sample)
         if step.fault is not None:
             self.stop(PLANT_STOPPED, f"the simulated plant stopped the run: {step.fault}")
-            return
+            return False
         if step.finished:
             self.stop(0, f"simulated {self.simulator.stop_tick * self.tick_ns * 1e-9:.3f} s: done")
-            return
-        if self.keep_stats:
-            self.tick_walls.append(now)
-            self.tick_costs.append(time.monotonic_ns() - now)
-            self.tick_steps.append(step.advanced)
+            return False
+        return True
 
     def take_commands(self) -> None:
         """Commands waiting in the subscription, taken here rather than behind queued timer events."""
