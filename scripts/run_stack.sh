@@ -312,8 +312,13 @@ ros_params() {
 
 # Free running, the loop comes first: the simulated robot raises its own priority (driver.nice),
 # and the recorder and the trajectory (which publishes a second ahead) yield to the controller.
+# With the real-time options the controller and the robot run at SCHED_FIFO, ahead of any niceness;
+# the trajectory is then left at normal priority: it feeds the controller, and beside one busy loop
+# per core at niceness 5 it was once 0.78 s late with a horizon (the reference watchdog is 0.75 s).
 background_nice=0
 [ "$mode" = free_running ] && background_nice=5
+trajectory_nice=$background_nice
+[ "$mode" != lockstep ] && $realtime_process && trajectory_nice=0
 if [ "$layout" = separate ]; then
   echo "starting the nodes ($mode mode, ${planned} s simulated; layout: separate, one process per node; logs in $out/logs)"
   plant_process=plant_sim
@@ -323,7 +328,7 @@ if [ "$layout" = separate ]; then
   ros_args=(--ros-args --params-file "$scenario"); ros_params "" "${controller_params[@]}"
   start_process adaptive_controller adaptive_controller "${ros_args[@]}"
   ros_args=(--ros-args --params-file "$scenario"); ros_params "" "${trajectory_params[@]}"
-  NODE_NICE=$background_nice start_process trajectory trajectory "${ros_args[@]}"
+  NODE_NICE=$trajectory_nice start_process trajectory trajectory "${ros_args[@]}"
   # The graph is ready for the plant once the recorder records every topic published so far.
   eval "$("$PY" -m adaptive_force_control_ros.interface.topic_names)"
   wanted=("$COMMAND_TOPIC" "$CONTROLLER_ESTIMATES_TOPIC" "$CONTROLLER_SIGNALS_TOPIC" "$REFERENCE_TOPIC")
