@@ -7,7 +7,7 @@ from typing import Any
 
 from adaptive_force_control.configuration.checks import check_lengths
 from adaptive_force_control.configuration.parameters import ConfigError, Spec
-from adaptive_force_control.configuration.realtime_schema import MAX_FIFO_PRIORITY
+from adaptive_force_control.configuration.realtime_schema import check_fifo_priority
 from adaptive_force_control.configuration.robot_builders import PARAMETER_SOURCES, PLANT_ENGINES
 from adaptive_force_control.configuration.shared_schema import PAPER_MOTION, SHARED_SCHEMA
 from adaptive_force_control.models.robot_model import ELBOW_BRANCHES, RobotModel
@@ -165,11 +165,7 @@ def check_plant(node: str, params: dict[str, Any], model: RobotModel, surface: C
     )
     if params["elbow"] == "seed":
         check_lengths(node, params, {"initial_joint_guess": n})
-    if params["driver.priority"] > MAX_FIFO_PRIORITY:
-        raise ConfigError(
-            f"{node}.driver.priority: SCHED_FIFO priorities are 1-{MAX_FIFO_PRIORITY} (0: off), "
-            f"got {params['driver.priority']}"
-        )
+    check_fifo_priority(node, params, "driver.priority")
     if params["engine"] == "mujoco" and (params["robot.model"] != "urdf" or params["surface.type"] != "plane"):
         raise ConfigError(
             f"{node}.engine: mujoco simulates a URDF robot on a plane (robot.model urdf, "

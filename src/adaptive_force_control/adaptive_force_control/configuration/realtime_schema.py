@@ -42,13 +42,15 @@ def parse_cpu_list(text: str) -> tuple[int, ...]:
     return tuple(sorted(cpus))
 
 
+def check_fifo_priority(node: str, params: dict[str, Any], key: str) -> None:
+    """``params[key]`` within SCHED_FIFO's range (0: off)."""
+    if params[key] > MAX_FIFO_PRIORITY:
+        raise ConfigError(f"{node}.{key}: SCHED_FIFO priorities are 1-{MAX_FIFO_PRIORITY} (0: off), got {params[key]}")
+
+
 def check_realtime(node: str, params: dict[str, Any]) -> None:
     """The priority within SCHED_FIFO's range, the CPU list well formed."""
-    if params["realtime.priority"] > MAX_FIFO_PRIORITY:
-        raise ConfigError(
-            f"{node}.realtime.priority: SCHED_FIFO priorities are 1-{MAX_FIFO_PRIORITY} (0: off), "
-            f"got {params['realtime.priority']}"
-        )
+    check_fifo_priority(node, params, "realtime.priority")
     try:
         parse_cpu_list(params["realtime.cpus"])
     except ConfigError as error:

@@ -139,9 +139,13 @@ def _float64s(data: bytes, at: int) -> tuple[tuple[float, ...], int]:
     return layout.unpack_from(data, at), at + layout.size
 
 
-def _header(data: bytes) -> tuple[Header, int]:
+def _check_encapsulation(data: bytes) -> None:
     if data[:2] != CDR_LE:
         raise CdrError(f"encapsulation {data[:4].hex()} is not little-endian CDR (000100..)")
+
+
+def _header(data: bytes) -> tuple[Header, int]:
+    _check_encapsulation(data)
     stamp = Time(*_TIME.unpack_from(data, 4))
     frame_id, at = _string(data, 12)
     return Header(stamp, frame_id), at
@@ -149,8 +153,7 @@ def _header(data: bytes) -> tuple[Header, int]:
 
 def clock(data: bytes, kept: Strings) -> Clock:
     """A rosgraph_msgs/msg/Clock."""
-    if data[:2] != CDR_LE:
-        raise CdrError(f"encapsulation {data[:4].hex()} is not little-endian CDR (000100..)")
+    _check_encapsulation(data)
     return Clock(Time(*_TIME.unpack_from(data, 4)))
 
 

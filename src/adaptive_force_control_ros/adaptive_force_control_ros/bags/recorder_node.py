@@ -54,11 +54,11 @@ from adaptive_force_control_ros.bags.cdr_messages import CdrError
 from adaptive_force_control_ros.bags.cdr_messages import clock_ns as clock_message_ns
 from adaptive_force_control_ros.bags.mcap_checkpoint_writer import DEFAULT_CHUNK_BYTES, CheckpointingMcapWriter
 from adaptive_force_control_ros.bags.message_definitions import MessageDefinitionNotFound, full_message_definition
+from adaptive_force_control_ros.interface import topic_names
 from adaptive_force_control_ros.nodes.node_runtime import clock_ns, run_node
 from adaptive_force_control_ros.nodes.ros_parameters import declare
 
 NODE_NAME = "recorder"
-CLOCK_TOPIC = "/clock"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 #: messages a topic's subscription holds while the callbacks catch up: the callback takes the bytes
 #: and stores them (a few µs), but a replay at 10x real time sends ~2000 messages/s per topic and on a
@@ -241,7 +241,9 @@ class RecorderNode(Node):
         }
         channel_id = self._writer.register_channel(topic, "cdr", self._schema_ids[type_name], metadata)
         record = (
-            self._record_clock if self._sim_time and (topic, type_name) == (CLOCK_TOPIC, CLOCK_TYPE) else self._record
+            self._record_clock
+            if self._sim_time and (topic, type_name) == (topic_names.CLOCK_TOPIC, CLOCK_TYPE)
+            else self._record
         )
         subscription = self.create_subscription(msg_type, topic, partial(record, channel_id), qos, raw=True)
         self._topics[topic] = RecordedTopic(topic, type_name, channel_id, subscription)
@@ -326,7 +328,7 @@ class RecorderNode(Node):
         try:
             self._recorded_clock_ns = clock_message_ns(data)
         except CdrError as error:
-            self.get_logger().warning(f"{CLOCK_TOPIC}: {error}; the log time stays at the last good one")
+            self.get_logger().warning(f"{topic_names.CLOCK_TOPIC}: {error}; the log time stays at the last good one")
         self._record(channel_id, data)
 
     def close(self) -> None:

@@ -56,9 +56,9 @@ def process_threads() -> list[int]:
     return [int(tid) for tid in os.listdir("/proc/self/task")]
 
 
-def set_fifo(priority: int) -> Outcome:
+def set_fifo(priority: int, who: str = "the loop") -> Outcome:
     """Every thread of the process (the DDS middleware's too) at SCHED_FIFO ``priority``; threads started
-    later inherit it."""
+    later inherit it. ``who`` runs on at normal priority if it is refused (named in the warning)."""
     if priority == 0:
         return Outcome("priority", "off", "SCHED_OTHER (realtime.priority = 0)")
     try:
@@ -73,7 +73,7 @@ def set_fifo(priority: int) -> Outcome:
             f"SCHED_FIFO priority {priority} refused ({error.strerror}): the real-time priority limit "
             f"RLIMIT_RTPRIO is {soft}; raise rtprio to at least {priority} (`ulimit -r {priority}`, or "
             f"'@realtime - rtprio {priority}' in /etc/security/limits.conf) or grant CAP_SYS_NICE; "
-            "the loop runs at normal priority",
+            f"{who} runs at normal priority",
         )
     return Outcome("priority", "on", f"SCHED_FIFO priority {priority}, every thread")
 

@@ -109,9 +109,9 @@ def raise_priority(node: StoppableNode, params: dict) -> None:
     free_running; a refusal is a warning and the simulator runs as it is."""
     logger = node.get_logger()
     if params["driver.priority"] > 0:
-        outcome = set_fifo(params["driver.priority"])
+        outcome = set_fifo(params["driver.priority"], "the simulator")
         if outcome.state == "refused":
-            logger.warning(f"driver.priority: {outcome.detail.replace('the loop runs', 'the simulator runs')}")
+            logger.warning(f"driver.priority: {outcome.detail}")
         else:
             logger.info(f"driver.priority: {outcome.detail}")
         return
