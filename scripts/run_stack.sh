@@ -271,6 +271,9 @@ recorder_params=("output:=$out/run.mcap" "use_sim_time:=$sim_time")
 # whose controller has its CPU), and the simulator stops applying a command after 0.1 s.
 controller_params=("use_sim_time:=$sim_time" required_command_subscribers:=2 required_monitor_subscribers:=1)
 [ "$mode" != lockstep ] && controller_params+=(watchdog.state_age:=0.2 watchdog.wrench_age:=0.2)
+# In lockstep the simulator waits for every command, and the controller waits for the reference
+# that covers each state, however late the trajectory node is: the run is the same on a loaded machine.
+[ "$mode" = lockstep ] && controller_params+=(watchdog.wait_for_reference:=true)
 # On the wall clock the controller is a real-time process (docs/realtime.md); what the OS refuses
 # is a warning in its log and on /diagnostics. No CPU affinity: this machine has no isolated CPU.
 if [ "$mode" != lockstep ] && $realtime_process; then

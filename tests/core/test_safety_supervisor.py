@@ -337,7 +337,7 @@ def test_runtime_parameters_cover_the_safety_groups_and_nothing_structural():
     grouped = {
         name for name in CONTROLLER_SCHEMA if name.split(".")[0] in ("limits", "safety", "watchdog", "validation")
     }
-    assert len(grouped) == 17
+    assert len(grouped) == 18
     assert grouped <= RUNTIME_PARAMETERS
     assert set(RUNTIME_PARAMETERS) <= set(CONTROLLER_SCHEMA)
     for structural in ("initial_parameters", "estimated_parameters", "friction_compensation", "state_queue_depth"):

@@ -27,6 +27,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 from rosbags.highlevel import AnyReader
@@ -37,7 +38,7 @@ from std_msgs.msg import String
 
 from adaptive_force_control.configuration.parameters import read_parameter_file
 from adaptive_force_control_ros.bags.bag_parameters import parameter_file_text, recorded_parameters
-from adaptive_force_control_ros.bags.recorder_node import offered_qos_profiles_yaml
+from adaptive_force_control_ros.bags.recorder_node import RecorderNode, offered_qos_profiles_yaml
 from support.polling import poll_until
 from support.ros_processes import random_domain
 
@@ -109,11 +110,12 @@ def wait_for_subscriber(publisher: Publisher, subscriptions: int = 1) -> None:
 
 
 def recorded_counts(path: Path) -> dict[str, int]:
-    """Messages per topic in the file as it is now (empty while a read races the recorder's tail rewrite)."""
+    """Messages per topic in the file as it is now (empty before the recorder made it, and while a read
+    races its tail rewrite)."""
     try:
         with path.open("rb") as stream:
             summary = make_reader(stream).get_summary()
-    except (McapError, ValueError, struct.error):
+    except (FileNotFoundError, McapError, ValueError, struct.error):
         return {}
     assert summary is not None and summary.statistics is not None
     counts = summary.statistics.channel_message_counts
@@ -209,7 +211,9 @@ def test_in_sim_time_the_log_time_is_the_newest_recorded_clock(tmp_path: Path, d
     recorder falls behind: the log times follow the order in which the recorder took the messages.
 
     The recorder is stopped (SIGSTOP) while /clock k and a message k go out for k = 1..N, then let go.
-    rclpy's own sim clock keeps only the newest /clock, so the log times would all be N's.
+    rclpy's own sim clock keeps only the newest /clock, so the log times would all be N's. The message's
+    subscription is older than the recorded /clock's, so its first message is taken before the first
+    recorded /clock: it is logged at that /clock, not at rclpy's N, and the log times never go back.
     """
     output = tmp_path / "sim_time.mcap"
     period_ns, count = 5_000_000, 100
@@ -217,10 +221,10 @@ def test_in_sim_time_the_log_time_is_the_newest_recorded_clock(tmp_path: Path, d
         running_recorder(domain_id, output, tmp_path / "recorder.log", "use_sim_time:=true") as recorder,
         publisher_node(domain_id) as node,
     ):
-        clock = node.create_publisher(Clock, "/clock", QoSProfile(depth=2 * count))
         text = node.create_publisher(String, "/after_clock", QoSProfile(depth=2 * count))
-        wait_for_subscriber(clock, 2)  # rclpy's sim clock and the recording
         wait_for_subscriber(text)
+        clock = node.create_publisher(Clock, "/clock", QoSProfile(depth=2 * count))
+        wait_for_subscriber(clock, 2)  # rclpy's sim clock and the recording
         recorder.send_signal(signal.SIGSTOP)
         try:
             for index in range(1, count + 1):
@@ -235,9 +239,10 @@ def test_in_sim_time_the_log_time_is_the_newest_recorded_clock(tmp_path: Path, d
         recorder.send_signal(signal.SIGINT)
         assert recorder.wait(timeout=15) == 0
     read_topics(output, set(expected))  # both readers decode every message
-    newest_clock, clocks, logged = None, [], []
+    newest_clock, clocks, logged, file_order = None, [], [], []
     with output.open("rb") as stream:
         for _, channel, message in make_reader(stream).iter_messages(topics=list(expected), log_time_order=False):
+            file_order.append(message.log_time)
             if channel.topic == "/clock":
                 sec, nanosec = struct.unpack_from("<iI", message.data, 4)
                 newest_clock = sec * 10**9 + nanosec
@@ -246,7 +251,56 @@ def test_in_sim_time_the_log_time_is_the_newest_recorded_clock(tmp_path: Path, d
                 logged.append((message.log_time, newest_clock))
     assert clocks == [(index * period_ns, index * period_ns) for index in range(1, count + 1)]
     assert len(logged) == count
-    assert all(log_time == newest for log_time, newest in logged if newest is not None), logged
+    assert all(log_time == (period_ns if newest is None else newest) for log_time, newest in logged), logged
+    assert file_order == sorted(file_order)
+
+
+def test_a_message_before_the_first_recorded_clock_is_logged_no_later_than_it(tmp_path: Path, domain_id: int) -> None:
+    """rclpy's sim clock can be ahead of the first /clock the recorder records (its subscription is
+    rclpy's own, made at start; the recording's comes with discovery and has its own queue): a message
+    taken before that first /clock is logged at it, not at rclpy's time, so the log times never go back.
+
+    The recorder runs in this process and its callbacks are called in the order that shows it: rclpy's
+    clock takes /clock 10, the recording takes message 1, then /clock 1, then message 2.
+    """
+    output = tmp_path / "held.mcap"
+    period_ns = 5_000_000
+    args = ["--ros-args", "-p", f"output:={output}", "-p", "use_sim_time:=true", "-p", "discovery_period:=0.05"]
+    rclpy.init(args=args, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        recorder = RecorderNode()
+        peer = Node("recorder_test_publisher")
+        peer.create_publisher(Clock, "/clock", 10)
+        peer.create_publisher(String, "/after_clock", 10)
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+        poll_until(
+            lambda: {"/clock", "/after_clock"} <= set(recorder._topics),
+            "the recorder to subscribe",
+            MATCH_TIMEOUT,
+            between=lambda: executor.spin_once(timeout_sec=0.05),
+        )
+        recorded = {topic.subscription for topic in recorder._topics.values()}
+        (rclpy_clock,) = [s for s in recorder.subscriptions if s.topic_name == "/clock" and s not in recorded]
+        rclpy_clock.callback(Clock(clock=Time(nanoseconds=10 * period_ns).to_msg()))
+        assert recorder.get_clock().now().nanoseconds == 10 * period_ns
+        recorder._topics["/after_clock"].subscription.callback(serialize_message(String(data="1")))
+        clock = serialize_message(Clock(clock=Time(nanoseconds=period_ns).to_msg()))
+        recorder._topics["/clock"].subscription.callback(clock)
+        recorder._topics["/after_clock"].subscription.callback(serialize_message(String(data="2")))
+        recorder.close()
+        executor.shutdown()
+        peer.destroy_node()
+        recorder.destroy_node()
+    finally:
+        rclpy.shutdown()
+    with output.open("rb") as stream:
+        reader = make_reader(stream)
+        file_order = [
+            (channel.topic, message.log_time)
+            for _, channel, message in reader.iter_messages(topics=["/clock", "/after_clock"], log_time_order=False)
+        ]
+    assert file_order == [("/after_clock", period_ns), ("/clock", period_ns), ("/after_clock", period_ns)]
 
 
 def parameters_so_far(path: Path) -> dict[str, dict[str, Any]]:

@@ -20,7 +20,7 @@ from rosbags.highlevel import AnyReader
 from adaptive_force_control.configuration.scenario import load_scenario
 from adaptive_force_control.runners.experiment import run
 from support.polling import poll_until
-from support.ros_processes import ROOT, isolated_env, run_sh, start_module, stop
+from support.ros_processes import ROOT, descendant_running, isolated_env, run_sh, start_module, stop
 from support.stack_comparison import BASELINE, LOOP_TOPICS, SAMPLES, assert_run_matches_in_process
 
 
@@ -97,6 +97,44 @@ def test_lockstep_stack_reproduces_the_in_process_run_sample_for_sample(lockstep
     ]
     assert_run_matches_in_process(out, in_process_baseline.series)
     assert sorted(p.name for p in out.glob("fig0*.png"))[:2] == ["fig02_motion.png", "fig03_motion_error.png"]
+
+
+def test_a_trajectory_node_stopped_mid_run_changes_nothing_in_lockstep(tmp_path, in_process_baseline):
+    """The trajectory process is stopped (SIGSTOP) for 1 s of wall time from sim time 1 s on: the
+    simulator waits for the controller, which waits for the reference covering each state (no
+    reference watchdog in lockstep), so the run is still the in-process run, sample for sample."""
+    out = tmp_path / "run"
+    log = (tmp_path / "run.log").open("w")
+    run = subprocess.Popen(
+        ["./run.sh", "--separate", "--no-figures", "--out", str(out)],
+        cwd=ROOT,
+        env=isolated_env(),
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    plant_log = out / "logs" / "plant_sim.log"
+    try:
+        poll_until(
+            lambda: plant_log.is_file() and "sim time 1.00 / 10.00 s" in plant_log.read_text(),
+            "sim time 1 s",
+            timeout=180,
+            process=run,
+        )
+        trajectory = descendant_running(run.pid, "adaptive_force_control_ros/trajectory")
+        os.kill(trajectory, signal.SIGSTOP)
+        time.sleep(1.0)
+        progress = plant_log.read_text()
+        os.kill(trajectory, signal.SIGCONT)
+        assert run.wait(timeout=120) == 0, (tmp_path / "run.log").read_text()
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGINT)
+            run.wait(timeout=30)
+    # meanwhile the run went at most to the end of the last horizon (1 s after the state that asked for it)
+    assert "sim time 3.00" not in progress
+    assert "safe state" not in (out / "logs" / "adaptive_controller.log").read_text()
+    assert_run_matches_in_process(out, in_process_baseline.series)
 
 
 def test_bag_holds_every_message_and_independent_readers_decode_it(lockstep_run):

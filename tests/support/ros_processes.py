@@ -71,6 +71,35 @@ def stop(*processes: subprocess.Popen, timeout: float = 15.0) -> list[int]:
     return codes
 
 
+def descendant_running(pid: int, command_part: str) -> int:
+    """The pid of the one process below ``pid`` (children, their children, ...) whose command line
+    contains ``command_part``; AssertionError unless there is exactly one."""
+    parents: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # it exited meanwhile
+        parents[int(stat.parent.name)] = int(fields[1])
+
+    def below(candidate: int) -> bool:
+        while candidate in parents and candidate != pid:
+            candidate = parents[candidate]
+        return candidate == pid
+
+    found = []
+    for candidate in parents:
+        if candidate != pid and below(candidate):
+            try:
+                command = (Path("/proc") / str(candidate) / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                continue
+            if command_part in command:
+                found.append(candidate)
+    assert len(found) == 1, f"{len(found)} processes below {pid} run {command_part!r}"
+    return found[0]
+
+
 def run_sh(args: list[str], timeout: float = 240, **env: str) -> subprocess.CompletedProcess:
     """./run.sh ARGS on an isolated domain, output captured."""
     return subprocess.run(

@@ -144,6 +144,7 @@ def build_loop_settings(params: dict[str, Any]) -> LoopSettings:
         input_limits=build_input_limits(params),
         contact_force_limit=params["limits.contact_force"],
         watchdog_ages={key: params[key] for _, key in WATCHED_INPUTS},
+        wait_for_reference=params["watchdog.wait_for_reference"],
     )
 
 

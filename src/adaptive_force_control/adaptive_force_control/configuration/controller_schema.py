@@ -106,6 +106,13 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
         minimum=0.0,
         doc="ROS: safe state when no /reference for this long (s; the trajectory node sends one each half horizon)",
     ),
+    "watchdog.wait_for_reference": Spec(
+        "bool",
+        False,
+        doc="ROS, lockstep only: a joint state waits for a /reference that covers it, however late, with no reference "
+        "watchdog (neither its age nor the end of the horizon); the lockstep simulator waits for every command, so "
+        "the run does not depend on the trajectory node's speed. Never on a robot",
+    ),
     # ROS node only: what a plausible input is (validation before anything reaches the core)
     "validation.max_joint_position": Spec("float", 10.0, minimum=0.0, doc="ROS: largest plausible |q| (rad)"),
     "validation.max_joint_speed": Spec(

@@ -52,7 +52,8 @@ WATCHED_INPUTS = (
 @dataclass(frozen=True)
 class LoopSettings:
     """What the loop needs besides the supervised law: names, frames, the timing rule, the inputs'
-    limits and the watchdogs' ages (s, 0: off; keyed by the parameter names of WATCHED_INPUTS)."""
+    limits and the watchdogs' ages (s, 0: off; keyed by the parameter names of WATCHED_INPUTS).
+    ``wait_for_reference`` (lockstep): a state waits for its reference, with no reference watchdog."""
 
     joints: tuple[str, ...]
     constraints: tuple[str, ...]
@@ -66,6 +67,7 @@ class LoopSettings:
     input_limits: InputLimits
     contact_force_limit: float  # largest |lambda_d| a reference may ask for (N)
     watchdog_ages: dict[str, float]
+    wait_for_reference: bool = False
 
 
 @dataclass(frozen=True)
@@ -203,13 +205,18 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ watchdogs
     def _watched_inputs(self, settings: LoopSettings) -> tuple[tuple[str, str, float], ...]:
-        """The inputs a watchdog is on for (age limit > 0): name, parameter and age limit."""
+        """The inputs a watchdog is on for (age limit > 0; the reference's not while states wait for it):
+        name, parameter and age limit."""
         ages = settings.watchdog_ages
-        return tuple((name, key, ages[key]) for name, key in WATCHED_INPUTS if ages[key] > 0.0)
+        return tuple(
+            (name, key, ages[key])
+            for name, key in WATCHED_INPUTS
+            if ages[key] > 0.0 and not (name == "reference" and settings.wait_for_reference)
+        )
 
     def stale_inputs(self, now_ns: int) -> list[tuple[str, str]]:
         """(kind, sentence) for each watched input older than its age limit (once it has been received),
-        and for a reference that no longer reaches the newest state."""
+        and for a reference that no longer reaches the newest state (unless states wait for it)."""
         stale = []
         received = self.received_ns
         for name, key, limit in self._watched:
@@ -219,6 +226,8 @@ class ControlLoop:
             if age > limit:
                 topic = getattr(self.topics, name)
                 stale.append((f"stale_{name}", f"no valid {topic} for {age:.3f} s (watchdog {key} = {limit:g} s)"))
+        if self.settings.wait_for_reference:
+            return stale
         end, newest = self.pairing.references.end_ns(), self.pairing.newest_state_ns
         if end is not None and newest is not None and newest > end:
             stale.append(

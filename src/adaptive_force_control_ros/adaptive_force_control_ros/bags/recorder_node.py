@@ -23,7 +23,10 @@ the newest /clock message this recorder has recorded, so that the log times foll
 which the messages came: rclpy's own sim clock keeps only the newest /clock (a depth-1 best-effort
 subscription), and on a loaded machine it ran up to 60 ms ahead of the messages still queued for
 the recorder, which then bunched and jumped in the bag (and a re-run fed those log times as its
-clock saw stale states the controller never saw).
+clock saw stale states the controller never saw). A message that comes before the first recorded
+/clock is held (at most ``chunk_seconds``) and logged at the smaller of rclpy's sim clock and that
+first /clock: at start-up rclpy's clock can already be ahead of it, and a bag's log times never go
+back.
 """
 
 from __future__ import annotations
@@ -173,6 +176,10 @@ class RecorderNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
         self._recorded_clock_ns: int | None = None
+        #: in sim time, before the first recorded /clock: (channel, rclpy's sim clock, bytes), and since when
+        self._held: list[tuple[int, int, bytes]] = []
+        self._held_since = 0.0
+        self._hold_seconds = params["chunk_seconds"]
         self._closed = False
         try:
             self._writer = CheckpointingMcapWriter(
@@ -186,9 +193,7 @@ class RecorderNode(Node):
             raise ConfigError(f"{NODE_NAME}.output: {output} exists; pass overwrite:=true to replace it") from None
         self._write_parameters(self.get_fully_qualified_name(), self._own_parameters())
         self.create_timer(params["discovery_period"], self._discover, clock=self._steady)
-        self.create_timer(
-            params["chunk_seconds"] / FLUSH_CHECKS_PER_CHUNK, self._writer.flush_if_due, clock=self._steady
-        )
+        self.create_timer(params["chunk_seconds"] / FLUSH_CHECKS_PER_CHUNK, self._flush_if_due, clock=self._steady)
         self.get_logger().info(f"writing {output}")
 
     @staticmethod
@@ -319,23 +324,49 @@ class RecorderNode(Node):
         self._queries.pop(query.node, None)
 
     def _record(self, channel_id: int, data: bytes) -> None:
-        """Store one serialized message, stamped with this node's clock (in sim time the newest recorded /clock)."""
+        """Store one serialized message, stamped with this node's clock (in sim time the newest recorded
+        /clock; before the first one it is held, see the module docstring)."""
         now = self._recorded_clock_ns
-        self._writer.add_message(channel_id, clock_ns(self.get_clock()) if now is None else now, data)
+        if now is not None:
+            self._writer.add_message(channel_id, now, data)
+        elif self._sim_time:
+            if not self._held:
+                self._held_since = self._steady.now().nanoseconds * 1e-9
+            self._held.append((channel_id, clock_ns(self.get_clock()), data))
+        else:
+            self._writer.add_message(channel_id, clock_ns(self.get_clock()), data)
 
     def _record_clock(self, channel_id: int, data: bytes) -> None:
         """Store a /clock message in sim time: the time it carries is the log time from then on."""
         try:
-            self._recorded_clock_ns = clock_message_ns(data)
+            clock = clock_message_ns(data)
         except CdrError as error:
             self.get_logger().warning(f"{topic_names.CLOCK_TOPIC}: {error}; the log time stays at the last good one")
-        self._record(channel_id, data)
+            self._record(channel_id, data)
+            return
+        if self._recorded_clock_ns is None:
+            self._write_held(clock)
+        self._recorded_clock_ns = clock
+        self._writer.add_message(channel_id, clock, data)
+
+    def _write_held(self, ceiling: int | None = None) -> None:
+        """The messages held before the first recorded /clock, logged at rclpy's sim clock (at most ``ceiling``)."""
+        for channel_id, log_time, data in self._held:
+            self._writer.add_message(channel_id, log_time if ceiling is None else min(log_time, ceiling), data)
+        self._held.clear()
+
+    def _flush_if_due(self) -> None:
+        """Write what has been held for chunk_seconds with no /clock recorded, then the chunk when it is due."""
+        if self._held and self._steady.now().nanoseconds * 1e-9 - self._held_since >= self._hold_seconds:
+            self._write_held()
+        self._writer.flush_if_due()
 
     def close(self) -> None:
         """Write the open chunk, finish the file and log the per-topic message counts (idempotent)."""
         if self._closed:
             return
         self._closed = True
+        self._write_held()
         self._writer.close()
         counts = self._writer.message_counts
         summary = ", ".join(f"{topic}: {counts[recorded.channel_id]}" for topic, recorded in self._topics.items())
