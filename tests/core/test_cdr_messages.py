@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from adaptive_force_control_ros.bags.cdr_messages import CdrError, clock_ns, decoder
+from adaptive_force_control.trajectories.reference_trajectory import TrajectoryError
+from adaptive_force_control_ros.bags.cdr_messages import CdrError, clock_ns, decoder, uniform_trajectory
+from adaptive_force_control_ros.interface.message_values import reference_from_cdr, reference_from_message
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types
@@ -166,3 +168,91 @@ def test_other_types_are_decoded_from_the_bags_schema() -> None:
         decoder(name)
     with pytest.raises(CdrError, match=f"not a valid CDR {name}"):
         decoder(name, "ros2msg", schema.encode())(data[:9])
+
+
+def uniform(width: int, points: int, frame_id: str, names: list[str] | None = None) -> Any:
+    """A trajectory whose points all have ``width`` values in each array (a /reference message's shape)."""
+    point = T["trajectory_msgs/msg/JointTrajectoryPoint"]
+    duration = T["builtin_interfaces/msg/Duration"]
+    rows = np.random.default_rng(width * 100 + points).normal(size=(points, 4, width))
+    return T["trajectory_msgs/msg/JointTrajectory"](
+        header=header(3, 250_000_000, frame_id),
+        joint_names=names if names is not None else [f"c{i}" * (i + 1) for i in range(width)],
+        points=[
+            point(*rows[index], time_from_start=duration(sec=index // 3 - 1, nanosec=333_000_000 * (index % 3)))
+            for index in range(points)
+        ],
+    )
+
+
+# frame ids of every length modulo 8 move the points' alignment; widths 1-3, one point and many
+@pytest.mark.parametrize("frame_id", ["", "a", "ab", "abc", "abcd", "abcde", "abcdef", "abcdefg"])
+@pytest.mark.parametrize("width, points", [(1, 1), (2, 7), (3, 40), (2, 1001)])
+def test_uniform_points_are_read_as_the_arrays_rosbags_decodes(frame_id: str, width: int, points: int) -> None:
+    message = uniform(width, points, frame_id)
+    data = bytes(STORE.serialize_cdr(message, "trajectory_msgs/msg/JointTrajectory"))
+    read = uniform_trajectory(data, {})
+    assert read is not None
+    assert read.header.stamp == (3, 250_000_000) and read.header.frame_id == frame_id
+    assert read.joint_names == tuple(message.joint_names)
+    for name in ("positions", "velocities", "accelerations", "effort"):
+        np.testing.assert_array_equal(getattr(read, name), [getattr(p, name) for p in message.points])
+    expected_times = [p.time_from_start.sec * 10**9 + p.time_from_start.nanosec for p in message.points]
+    assert read.time_from_start_ns.tolist() == expected_times
+
+
+def test_points_of_another_shape_are_not_read_as_uniform() -> None:
+    for case in ("trajectory", "no point", "uniform points, widths 2", "uniform points, widths 1, 0"):
+        type_name, message = CASES[case]
+        assert uniform_trajectory(bytes(STORE.serialize_cdr(message, type_name)), {}) is None, case
+    # every point as wide as the names but one: its count differs, in any of the four arrays
+    for field in ("positions", "velocities", "accelerations", "effort"):
+        message = uniform(2, 6, "task")
+        setattr(message.points[4], field, np.zeros(3))
+        assert (
+            uniform_trajectory(bytes(STORE.serialize_cdr(message, "trajectory_msgs/msg/JointTrajectory")), {}) is None
+        )
+
+
+def test_a_reference_from_its_bytes_is_the_reference_from_the_decoded_message() -> None:
+    """reference_from_cdr (uniform points as arrays) against reference_from_message on the message rosbags
+    decodes, also for messages that are not uniform: the same trajectory, or the same error."""
+    constraints, motions = ["c0"], ["c1c1", "c2c2c2"]
+    messages = {
+        "uniform": uniform(3, 201, "task"),
+        "task names reordered": uniform(3, 5, "", ["c2c2c2", "c0", "c1c1"]),
+        "extra name": uniform(4, 5, "x", ["c0", "c1c1", "extra", "c2c2c2"]),
+        "missing name": uniform(2, 5, "x", ["c0", "c1c1"]),
+        "one point short": uniform(3, 5, "task"),
+        "times not increasing": uniform(3, 5, "task"),
+    }
+    messages["one point short"].points[3].effort = np.zeros(2)
+    messages["times not increasing"].points[2].time_from_start = (
+        messages["times not increasing"].points[1].time_from_start
+    )
+    for case, message in messages.items():
+        data = bytes(STORE.serialize_cdr(message, "trajectory_msgs/msg/JointTrajectory"))
+        decoded = STORE.deserialize_cdr(data, "trajectory_msgs/msg/JointTrajectory")
+        outcomes = []
+        for convert in (
+            lambda data=data: reference_from_cdr(data, constraints, motions, {}),
+            lambda decoded=decoded: reference_from_message(decoded, constraints, motions),
+        ):
+            try:
+                outcomes.append(convert())
+            except TrajectoryError as error:
+                outcomes.append(str(error))
+        ours, theirs = outcomes
+        if isinstance(theirs, str):
+            assert ours == theirs, case
+            continue
+        assert ours.start_ns == theirs.start_ns and ours.times_ns == theirs.times_ns, case
+        for name in ("motion", "motion_velocity", "motion_acceleration", "normal_force"):
+            np.testing.assert_array_equal(getattr(ours, name), getattr(theirs, name), err_msg=case)
+
+
+def test_bytes_that_are_no_trajectory_are_a_trajectory_error() -> None:
+    data = bytes(STORE.serialize_cdr(uniform(2, 3, "task"), "trajectory_msgs/msg/JointTrajectory"))
+    for bad in (data[:30], b"\x00\x00\x00\x00" + data[4:], b""):
+        with pytest.raises(TrajectoryError, match="no valid CDR trajectory_msgs/JointTrajectory"):
+            reference_from_cdr(bad, ["c0"], ["c1c1"], {})

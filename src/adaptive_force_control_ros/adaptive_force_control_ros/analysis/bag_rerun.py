@@ -42,7 +42,8 @@ from adaptive_force_control.control.control_loop import ControlLoop, InputTopics
 from adaptive_force_control_ros.analysis.command_comparison import Samples, commanded_samples, compare
 from adaptive_force_control_ros.bags.bag_parameters import node_parameters
 from adaptive_force_control_ros.bags.bag_reading import Bag, BagError, open_bag
-from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_message, wrench_input
+from adaptive_force_control_ros.bags.cdr_messages import Strings
+from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_cdr, wrench_input
 from adaptive_force_control_ros.interface.topic_names import (
     JOINT_STATES_TOPIC,
     PARAMETER_EVENTS_TOPIC,
@@ -144,6 +145,9 @@ def rerun(
     started = time.perf_counter()
     bag = open_bag(bag) if not isinstance(bag, Bag) else bag
     decoders = {topic: bag.decoder(topic, type_name) for topic, type_name in INPUT_TYPES.items() if topic in bag.topics}
+    if REFERENCE_TOPIC in decoders:
+        decoders[REFERENCE_TOPIC] = bytes  # the CDR bytes, which the node's raw subscription takes too
+    reference_strings: Strings = {}
     for message in bag.messages(list(decoders)):
         topic, msg, now = message.topic, decoders[message.topic](message.data), message.log_time_ns
         if topic == PARAMETER_EVENTS_TOPIC:
@@ -155,7 +159,7 @@ def rerun(
                 result.commands += 1
             next_watch = now + WATCHDOG_PERIOD_NS
         result.inputs += 1
-        accept(loop, topic, msg, now)
+        accept(loop, topic, msg, now, reference_strings)
         if topic == JOINT_STATES_TOPIC and next_watch is None:
             next_watch = now + WATCHDOG_PERIOD_NS
         answer = loop.compute(partial(int, now))
@@ -170,14 +174,15 @@ def rerun(
     return result
 
 
-def accept(loop: ControlLoop, topic: str, msg: Any, now: int) -> None:
-    """One recorded input into the loop, as the node's subscription callbacks give it."""
+def accept(loop: ControlLoop, topic: str, msg: Any, now: int, reference_strings: Strings) -> None:
+    """One recorded input into the loop, as the node's subscription callbacks give it (a reference as bytes)."""
     if topic == JOINT_STATES_TOPIC:
         loop.accept_state(joint_state_input(msg), now)
     elif topic == WRENCH_TOPIC:
         loop.accept_wrench(wrench_input(msg), now)
     else:
-        loop.accept_reference(partial(reference_from_message, msg, loop.constraints, loop.motions), now)
+        convert = partial(reference_from_cdr, msg, loop.constraints, loop.motions, reference_strings)
+        loop.accept_reference(convert, now)
 
 
 def apply_recorded_change(

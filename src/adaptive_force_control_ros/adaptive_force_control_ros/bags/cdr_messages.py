@@ -21,6 +21,7 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any, NamedTuple
 
+import numpy as np
 from mcap_ros2._dynamic import generate_dynamic
 
 #: the encapsulation header of little-endian plain CDR
@@ -91,6 +92,19 @@ class JointTrajectory(NamedTuple):
     header: Header
     joint_names: tuple[str, ...]
     points: tuple[JointTrajectoryPoint, ...]
+
+
+class UniformTrajectory(NamedTuple):
+    """A trajectory_msgs/msg/JointTrajectory whose points all have one value per joint name in each of
+    their four arrays, as arrays: one row per point (``time_from_start_ns`` in ns)."""
+
+    header: Header
+    joint_names: tuple[str, ...]
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    effort: np.ndarray
+    time_from_start_ns: np.ndarray
 
 
 def _string(data: bytes, at: int) -> tuple[str, int]:
@@ -251,6 +265,48 @@ def joint_trajectory(data: bytes, kept: Strings) -> JointTrajectory:
                 points.append(JointTrajectoryPoint(*arrays, Time(values[time_at], values[time_at + 1])))
             at += layout.size
     return JointTrajectory(header, joint_names, tuple(points))
+
+
+def _uniform_points(width: int) -> np.dtype:
+    """The layout of a JointTrajectoryPoint with ``width`` values in each array, starting 8-aligned (from the
+    end of the encapsulation header): per array a count, 4 bytes of padding and the float64s; then the time."""
+    array = 8 + 8 * width
+    names = ["positions_count", "positions", "velocities_count", "velocities"]
+    names += ["accelerations_count", "accelerations", "effort_count", "effort", "sec", "nanosec"]
+    offsets = [0, 8, array, array + 8, 2 * array, 2 * array + 8, 3 * array, 3 * array + 8, 4 * array, 4 * array + 4]
+    formats = ["<u4", ("<f8", (width,))] * 4 + ["<i4", "<u4"]
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": 4 * array + 8})
+
+
+def uniform_trajectory(data: bytes, kept: Strings) -> UniformTrajectory | None:
+    """The trajectory_msgs/msg/JointTrajectory as arrays if every point has one value per name in each array
+    (what a /reference message has), else None (``joint_trajectory`` reads any other). After the first point
+    every point starts 8-aligned, so the others are one numpy record each, their counts checked."""
+    header, at = _header(data)
+    joint_names, at = _strings(data, at, kept)
+    at += -at & 3
+    (count,) = _U32.unpack_from(data, at)
+    at += 4
+    width = len(joint_names)
+    if count == 0 or width == 0:
+        return None
+    first, at = _point(data, at)
+    if any(len(values) != width for values in first[:4]):
+        return None
+    layout = _uniform_points(width)
+    rest = count - 1
+    if (at - 4) % 8 or len(data) - at < rest * layout.itemsize:
+        return None
+    records = np.frombuffer(data, layout, count=rest, offset=at)
+    columns = []
+    for name in ("positions", "velocities", "accelerations", "effort"):
+        if np.any(records[name + "_count"] != width):
+            return None
+        columns.append(np.vstack((getattr(first, name), records[name])))
+    times = np.empty(count, dtype=np.int64)
+    times[0] = first.time_from_start.sec * 1_000_000_000 + first.time_from_start.nanosec
+    times[1:] = records["sec"].astype(np.int64) * 1_000_000_000 + records["nanosec"]
+    return UniformTrajectory(header, joint_names, *columns, times)
 
 
 #: the types read by hand, by their ``pkg/msg/Type`` name: read(data, the decoder's kept strings)

@@ -7,6 +7,7 @@ MCAP reader decodes it from a bag alike.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from typing import Any
 
@@ -14,6 +15,7 @@ import numpy as np
 
 from adaptive_force_control.control.loop_inputs import JointStateInput, WrenchInput
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
+from adaptive_force_control_ros.bags.cdr_messages import CdrError, Strings, joint_trajectory, uniform_trajectory
 
 #: what each point carries, per task coordinate (r_p: r_pd and derivatives; r_f: lambda_d in effort)
 POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")
@@ -68,4 +70,35 @@ def reference_from_message(msg: Any, constraint_names: Sequence[str], motion_nam
         columns["velocities"][:, motion],
         columns["accelerations"][:, motion],
         columns["effort"][:, constraint],
+    )
+
+
+def reference_from_cdr(
+    data: bytes, constraint_names: Sequence[str], motion_names: Sequence[str], kept: Strings
+) -> SampledTrajectory:
+    """The task trajectory of a JointTrajectory's CDR bytes (``kept``: the topic's decoder memory): its
+    points read as arrays when they all have one value per name (cdr_messages.uniform_trajectory, about
+    50 times faster than rclpy's deserialisation for a 1 kHz horizon), any other message read point by
+    point and converted by ``reference_from_message``, so both give the same trajectory and errors.
+    TrajectoryError if the bytes are no JointTrajectory or the message is unusable."""
+    try:
+        uniform = uniform_trajectory(data, kept)
+        if uniform is None:
+            return reference_from_message(joint_trajectory(data, kept), constraint_names, motion_names)
+    except (CdrError, struct.error, IndexError, UnicodeDecodeError) as error:
+        raise TrajectoryError(f"is no valid CDR trajectory_msgs/JointTrajectory ({len(data)} bytes): {error}") from None
+    index = {name: i for i, name in enumerate(uniform.joint_names)}
+    missing = [name for name in [*constraint_names, *motion_names] if name not in index]
+    if missing:
+        raise TrajectoryError(f"lacks the task coordinates {missing} (it has {list(uniform.joint_names)})")
+    motion = [index[name] for name in motion_names]
+    constraint = [index[name] for name in constraint_names]
+    start_ns = stamp_ns(uniform.header.stamp)
+    return SampledTrajectory(
+        start_ns,
+        tuple((start_ns + uniform.time_from_start_ns).tolist()),
+        uniform.positions[:, motion],
+        uniform.velocities[:, motion],
+        uniform.accelerations[:, motion],
+        uniform.effort[:, constraint],
     )

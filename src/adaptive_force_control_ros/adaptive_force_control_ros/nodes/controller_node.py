@@ -33,7 +33,9 @@ from __future__ import annotations
 import threading
 import time
 from array import array
+from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -52,8 +54,9 @@ from adaptive_force_control.control.input_pairing import Health, Level
 from adaptive_force_control.control.input_validation import RejectedInputError
 from adaptive_force_control.control.latency_histogram import LoopTiming
 from adaptive_force_control.series_statistics import spread
+from adaptive_force_control_ros.bags.cdr_messages import Strings
 from adaptive_force_control_ros.interface import messages, topic_names
-from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_message, wrench_input
+from adaptive_force_control_ros.interface.message_values import joint_state_input, reference_from_cdr, wrench_input
 from adaptive_force_control_ros.nodes.controller_diagnostics import estimator_values, format_value
 from adaptive_force_control_ros.nodes.log_throttle import LogThrottle
 from adaptive_force_control_ros.nodes.node_runtime import StoppableNode, clock_ns, run_node
@@ -97,21 +100,27 @@ class ControllerNode(StoppableNode):
             history=HistoryPolicy.KEEP_LAST, depth=params["state_queue_depth"], reliability=ReliabilityPolicy.RELIABLE
         )
         self.state_sub = self.loop_node.create_subscription(
-            messages.JointState, topic_names.JOINT_STATES_TOPIC, self.on_input, state_qos
+            messages.JointState, topic_names.JOINT_STATES_TOPIC, partial(self.on_input, self.accept_state), state_qos
         )
         wrench_sub = self.loop_node.create_subscription(
-            messages.WrenchStamped, topic_names.WRENCH_TOPIC, self.on_input, qos
+            messages.WrenchStamped, topic_names.WRENCH_TOPIC, partial(self.on_input, self.accept_wrench), qos
         )
+        # /reference as CDR bytes: a horizon has a point per sample (1001 at 1 kHz), which rclpy took 17 ms to
+        # deserialise in the loop's thread; message_values.reference_from_cdr reads it in 0.5 ms
+        self.reference_strings: Strings = {}
         reference_sub = self.loop_node.create_subscription(
-            messages.JointTrajectory, topic_names.REFERENCE_TOPIC, self.on_input, qos
+            messages.JointTrajectory,
+            topic_names.REFERENCE_TOPIC,
+            partial(self.on_input, self.accept_reference),
+            qos,
+            raw=True,
         )
         #: taken in this order before each computation: a state never overtakes what was sent before it
         self.inputs = (
-            (reference_sub, messages.JointTrajectory, self.accept_reference),
-            (wrench_sub, messages.WrenchStamped, self.accept_wrench),
-            (self.state_sub, messages.JointState, self.accept_state),
+            (reference_sub, self.accept_reference),
+            (wrench_sub, self.accept_wrench),
+            (self.state_sub, self.accept_state),
         )
-        self.accept_by_type = {kind: accept for _, kind, accept in self.inputs}
         self.create_service(SetBool, "~/freeze_adaptation", self.on_freeze_adaptation)
         self.create_service(Trigger, "~/reset_estimates", self.on_reset_estimates)
         self.outputs_ready = False
@@ -147,16 +156,16 @@ class ControllerNode(StoppableNode):
         if error is not None:
             self.warn(f"rejected a {topic} message ({error.kind}): {error.reason}")
 
-    def on_input(self, msg: messages.JointState | messages.WrenchStamped | messages.JointTrajectory) -> None:
+    def on_input(self, accept: Callable[[Any], None], msg: Any) -> None:
         """Any input: it and everything waiting behind it are validated, then the newest state computed."""
-        self.accept_by_type[type(msg)](msg)
+        accept(msg)
         self.compute()
 
     def take_waiting(self) -> None:
         """Every input message waiting in the subscriptions, taken now rather than one callback each."""
-        for subscription, kind, accept in self.inputs:
+        for subscription, accept in self.inputs:
             with subscription.handle:
-                while (taken := subscription.handle.take_message(kind, False)) is not None:
+                while (taken := subscription.handle.take_message(subscription.msg_type, subscription.raw)) is not None:
                     accept(taken[0])
 
     def accept_state(self, msg: messages.JointState) -> None:
@@ -166,8 +175,8 @@ class ControllerNode(StoppableNode):
     def accept_wrench(self, msg: messages.WrenchStamped) -> None:
         self.report_rejection(topic_names.WRENCH_TOPIC, self.loop.accept_wrench(wrench_input(msg), self.now_ns()))
 
-    def accept_reference(self, msg: messages.JointTrajectory) -> None:
-        convert = partial(reference_from_message, msg, self.loop.constraints, self.loop.motions)
+    def accept_reference(self, data: bytes) -> None:
+        convert = partial(reference_from_cdr, data, self.loop.constraints, self.loop.motions, self.reference_strings)
         self.report_rejection(topic_names.REFERENCE_TOPIC, self.loop.accept_reference(convert, self.now_ns()))
 
     def subscribers_ready(self) -> bool:
