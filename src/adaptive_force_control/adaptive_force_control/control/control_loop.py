@@ -21,6 +21,7 @@ import numpy as np
 
 from adaptive_force_control.control import input_validation, safety
 from adaptive_force_control.control.controller import ControlOutput, Measurement
+from adaptive_force_control.control.estimates import warm_up as warm_up_projection
 from adaptive_force_control.control.input_pairing import InputPairing
 from adaptive_force_control.control.input_validation import (
     InputLimits,
@@ -136,6 +137,7 @@ class ControlLoop:
         # the loop's kernels loaded (or compiled) now, before the first input (the law's: controller.warm_up)
         input_validation.warm_up()
         safety.warm_up()
+        warm_up_projection()  # a run-time change of the bounds projects the estimates
         sensor_frames.warm_up(self.model, settings.sensor_mounting_angle)
 
     # ------------------------------------------------------------------ inputs

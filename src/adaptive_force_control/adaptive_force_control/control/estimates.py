@@ -63,16 +63,29 @@ class EstimatorState:
 @kernel
 def project_in_place(
     estimate: np.ndarray, lower: np.ndarray, upper: np.ndarray, adapted: np.ndarray, moves: np.ndarray
-) -> None:
+) -> int:
     """The projection of project_onto_bounds in place: the adapted components (``adapted`` nonzero)
-    outside [lower, upper] are set to the nearer bound, and ``moves`` counts one for each of them."""
+    outside [lower, upper] are set to the nearer bound, and ``moves`` counts one for each of them.
+    Returns how many it moved (a result, so that the kernels' library can export it: it holds no
+    function without one, and a run-time change of the bounds then loaded numba in the loop)."""
+    moved = 0
     for i in range(estimate.shape[0]):
         if adapted[i] != 0 and estimate[i] < lower[i]:
             estimate[i] = lower[i]
             moves[i] += 1
+            moved += 1
         elif adapted[i] != 0 and estimate[i] > upper[i]:
             estimate[i] = upper[i]
             moves[i] += 1
+            moved += 1
+    return moved
+
+
+def warm_up() -> None:
+    """Load (or compile) the projection now: a run-time change of the bounds projects the estimates at once,
+    and its first call loaded numba there, in the loop (0.6-0.9 s, and the robot lost its contact)."""
+    one = np.ones(1)
+    project_onto_bounds(one, EstimateBounds(-one, one), one)
 
 
 def project_onto_bounds(
