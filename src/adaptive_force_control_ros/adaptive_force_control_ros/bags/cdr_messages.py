@@ -42,6 +42,10 @@ class CdrError(ValueError):
     """Bytes that are not a CDR message of the expected type."""
 
 
+#: what reading bytes that are no such message raises in these readers
+DECODE_ERRORS = (struct.error, IndexError, UnicodeDecodeError, CdrError)
+
+
 class Time(NamedTuple):
     sec: int
     nanosec: int
@@ -337,7 +341,7 @@ def decoder(type_name: str, schema_encoding: str = "", schema_data: bytes = b"")
     def decode(data: bytes) -> Any:
         try:
             return read(data)
-        except (struct.error, IndexError, UnicodeDecodeError, CdrError) as error:
+        except DECODE_ERRORS as error:
             raise CdrError(f"not a valid CDR {type_name} ({len(data)} bytes): {error}") from None
 
     return decode

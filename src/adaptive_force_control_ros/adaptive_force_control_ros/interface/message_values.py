@@ -7,7 +7,6 @@ MCAP reader decodes it from a bag alike.
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Sequence
 from typing import Any
 
@@ -15,7 +14,7 @@ import numpy as np
 
 from adaptive_force_control.control.loop_inputs import JointStateInput, WrenchInput
 from adaptive_force_control.trajectories.reference_trajectory import NS, SampledTrajectory, TrajectoryError
-from adaptive_force_control_ros.bags.cdr_messages import CdrError, Strings, joint_trajectory, uniform_trajectory
+from adaptive_force_control_ros.bags.cdr_messages import DECODE_ERRORS, Strings, joint_trajectory, uniform_trajectory
 
 #: what each point carries, per task coordinate (r_p: r_pd and derivatives; r_f: lambda_d in effort)
 POINT_FIELDS = ("positions", "velocities", "accelerations", "effort")
@@ -42,12 +41,20 @@ def wrench_input(msg: Any) -> WrenchInput:
     )
 
 
-def reference_from_message(msg: Any, constraint_names: Sequence[str], motion_names: Sequence[str]) -> SampledTrajectory:
-    """The task trajectory of the message, matched by task-coordinate name; TrajectoryError if unusable."""
-    index = {name: i for i, name in enumerate(msg.joint_names)}
+def task_columns(
+    joint_names: Sequence[str], constraint_names: Sequence[str], motion_names: Sequence[str]
+) -> tuple[list[int], list[int]]:
+    """Where a trajectory's names put the r_f and the r_p entries; TrajectoryError if one is missing."""
+    index = {name: i for i, name in enumerate(joint_names)}
     missing = [name for name in [*constraint_names, *motion_names] if name not in index]
     if missing:
-        raise TrajectoryError(f"lacks the task coordinates {missing} (it has {list(msg.joint_names)})")
+        raise TrajectoryError(f"lacks the task coordinates {missing} (it has {list(joint_names)})")
+    return [index[name] for name in constraint_names], [index[name] for name in motion_names]
+
+
+def reference_from_message(msg: Any, constraint_names: Sequence[str], motion_names: Sequence[str]) -> SampledTrajectory:
+    """The task trajectory of the message, matched by task-coordinate name; TrajectoryError if unusable."""
+    constraint, motion = task_columns(msg.joint_names, constraint_names, motion_names)
     if not msg.points:
         raise TrajectoryError("has no point")
     width = len(msg.joint_names)
@@ -58,8 +65,6 @@ def reference_from_message(msg: Any, constraint_names: Sequence[str], motion_nam
                     f"point {i} has {len(getattr(point, name))} {name}, expected {width} (one per name: "
                     "r_p entries need positions, velocities and accelerations, r_f entries lambda_d in effort)"
                 )
-    motion = [index[name] for name in motion_names]
-    constraint = [index[name] for name in constraint_names]
     start_ns = stamp_ns(msg.header.stamp)
     times = tuple(start_ns + stamp_ns(p.time_from_start) for p in msg.points)
     columns = {name: np.array([getattr(p, name) for p in msg.points], dtype=float) for name in POINT_FIELDS}
@@ -85,14 +90,9 @@ def reference_from_cdr(
         uniform = uniform_trajectory(data, kept)
         if uniform is None:
             return reference_from_message(joint_trajectory(data, kept), constraint_names, motion_names)
-    except (CdrError, struct.error, IndexError, UnicodeDecodeError) as error:
+    except DECODE_ERRORS as error:
         raise TrajectoryError(f"is no valid CDR trajectory_msgs/JointTrajectory ({len(data)} bytes): {error}") from None
-    index = {name: i for i, name in enumerate(uniform.joint_names)}
-    missing = [name for name in [*constraint_names, *motion_names] if name not in index]
-    if missing:
-        raise TrajectoryError(f"lacks the task coordinates {missing} (it has {list(uniform.joint_names)})")
-    motion = [index[name] for name in motion_names]
-    constraint = [index[name] for name in constraint_names]
+    constraint, motion = task_columns(uniform.joint_names, constraint_names, motion_names)
     start_ns = stamp_ns(uniform.header.stamp)
     return SampledTrajectory(
         start_ns,
